@@ -35,6 +35,7 @@ set(SPLATCAST_MODULE_DIRS
   src/image         # PNG, SSIM/PSNR
   src/avatar        # GaussianAvatars avatar: Gaussians bound to FLAME triangles
   src/render        # renderer interface, CPU tile rasterizer
+  src/render_gl     # OpenGL compute renderer (EGL / OSMesa), backend selection auto/gl/cpu
   src/video         # offline mp4 writing for `splatcast render`
   src/osc           # OSC and mocap protocol decoders (liblo)
   src/ingest        # Asio UDP receivers -> latest BlendshapeFrame per source
@@ -66,4 +67,7 @@ if(SPLATCAST_BUILD_TESTS)
 endif()
 if(SPLATCAST_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SPLATCAST_FUZZ)
+  add_subdirectory(fuzz)  # libFuzzer targets (clang), scripts/fuzz.sh
 endif()

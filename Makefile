@@ -3,13 +3,16 @@
 #   make test   install dependencies, build, and run every test
 # Also: make build, make bench, make clean, make deploy-check (manifest schemas),
 #   make chroot-test (install + build + /healthz in a fresh debootstrap'ed Debian 12; slow, not CI).
+# Reliability (docs/reliability.md): make fuzz [FUZZ_SECONDS=60] [FUZZ_TARGETS="ply_fuzzer ..."]
+#   (libFuzzer, clang, build-fuzz), make test-asan (ASan+UBSan, build-asan), make test-tsan
+#   (ThreadSanitizer, build-tsan): the whole ctest suite but the Chromium e2e test.
 BUILD_DIR ?= build
 BUILD_TYPE ?= Release
 WERROR ?= ON
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build test demo bench clean deploy-check chroot-test
+.PHONY: all deps configure build test demo bench clean deploy-check chroot-test fuzz test-asan test-tsan
 
 all: build
 
@@ -38,6 +41,38 @@ deploy-check:
 
 chroot-test:
 	@bash scripts/chroot-test.sh
+
+# Sanitizer builds: halt on the first report. SANITIZER_CTEST_ARGS picks tests (CI: unit and
+# integration only); the Chromium e2e test is left out (minutes of Chromium under a sanitized
+# daemon; the daemon paths it drives are covered by the integration tests).
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?=
+SANITIZER_CTEST_ARGS ?= -LE e2e
+SANITIZER_TIMEOUT ?= 1200
+SANITIZER_CMAKE = -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPLATCAST_WERROR=$(WERROR) \
+  -DSPLATCAST_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+export ASAN_OPTIONS ?= abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=0
+export UBSAN_OPTIONS ?= halt_on_error=1:print_stacktrace=1
+export TSAN_OPTIONS ?= halt_on_error=1:second_deadlock_stack=1
+
+fuzz:
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) bash scripts/fuzz.sh $(FUZZ_TARGETS)
+
+test-asan: deps
+	@cmake -S . -B build-asan $(SANITIZER_CMAKE) -DSPLATCAST_SANITIZE=address,undefined \
+	  "-DCMAKE_CXX_FLAGS=-fno-sanitize-recover=undefined" \
+	  "-DCMAKE_C_FLAGS=-fno-sanitize-recover=undefined" > build-asan.configure.log 2>&1 \
+	  || (cat build-asan.configure.log; exit 1)
+	@cmake --build build-asan -j $(JOBS)
+	@ctest --test-dir build-asan --output-on-failure -j $(JOBS) --timeout $(SANITIZER_TIMEOUT) \
+	  $(SANITIZER_CTEST_ARGS)
+
+test-tsan: deps
+	@cmake -S . -B build-tsan $(SANITIZER_CMAKE) -DSPLATCAST_SANITIZE=thread \
+	  > build-tsan.configure.log 2>&1 || (cat build-tsan.configure.log; exit 1)
+	@cmake --build build-tsan -j $(JOBS)
+	@ctest --test-dir build-tsan --output-on-failure -j $(JOBS) --timeout $(SANITIZER_TIMEOUT) \
+	  $(SANITIZER_CTEST_ARGS)
 
 clean:
 	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log

@@ -1,0 +1,4 @@
+base: &b {id: x}
+rooms:
+  - *b
+  - {<<: *b, token: t}

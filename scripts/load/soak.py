@@ -1,0 +1,119 @@
+#!/usr/bin/python3
+"""Soak: splatcastd with phones and viewers for a long time (default one hour), sampling every
+--interval seconds: server RSS and CPU, frames sent, clients, and the latency p50/p99 of the
+last interval (from the bucket deltas of splatcast_mocap_to_send_seconds: mocap packet
+arrival -> chunk handed to the transport). Writes the samples to --csv and prints a summary
+with the memory growth: mean RSS of the last tenth of the run against the first tenth after
+warm-up. Stops by itself.
+
+  scripts/load/soak.py --seconds 3600 --viewers 50 --csv soak.csv
+"""
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402
+
+
+def histogram(metrics, name):
+    """{le: cumulative count} summed over all series of a histogram."""
+    out = {}
+    for key, v in metrics.items():
+        if not key.startswith(name + "_bucket{"):
+            continue
+        le = key.split('le="', 1)[1].split('"', 1)[0]
+        le = float("inf") if le == "+Inf" else float(le)
+        out[le] = out.get(le, 0) + v
+    return out
+
+
+def quantile(delta, q):
+    """Upper bound of the bucket holding quantile q of a cumulative-bucket delta."""
+    if not delta:
+        return None
+    total = delta.get(float("inf"), max(delta.values()))
+    if total <= 0:
+        return None
+    for le in sorted(delta):
+        if delta[le] >= q * total:
+            return le
+    return float("inf")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=3600)
+    ap.add_argument("--interval", type=float, default=10)
+    ap.add_argument("--warmup", type=float, default=60, help="not counted in the growth figure")
+    ap.add_argument("--viewers", type=int, default=50)
+    ap.add_argument("--phones", type=int, default=4)
+    ap.add_argument("--fps", type=int, default=30)
+    ap.add_argument("--size", type=int, default=256)
+    ap.add_argument("--csv", default="soak.csv")
+    ap.add_argument("--out", help="JSON summary")
+    a = ap.parse_args()
+    if a.seconds > 4 * 3600:
+        sys.exit("--seconds: at most 4 hours")
+
+    yaml, phones = common.load_config(avatars=a.phones, fps=a.fps, size=a.size)
+    server = common.Server(yaml).start()
+    for proto, port in phones:
+        common.replay(common.PHONE_RECORDING, proto, port, seconds=a.seconds + 30)
+    viewers = common.spawn(["node", os.path.join(common.ROOT, "scripts", "load", "viewers.mjs"),
+                            "--port", str(server.port), "--room", "load", "--viewers", str(a.viewers),
+                            "--seconds", str(a.seconds)], stdout=subprocess.PIPE, text=True)
+    state = {"hist": histogram(server.metrics(), "splatcast_mocap_to_send_seconds"), "sent": 0.0}
+
+    def extra():
+        m = server.metrics()
+        h = histogram(m, "splatcast_mocap_to_send_seconds")
+        delta = {le: h.get(le, 0) - state["hist"].get(le, 0) for le in h}
+        state["hist"] = h
+        sent = common.metric_sum(m, "splatcast_video_frames_sent_total")
+        d_sent, state["sent"] = sent - state["sent"], sent
+        p50, p99 = quantile(delta, 0.5), quantile(delta, 0.99)
+        return {"latency_p50_ms": "" if p50 is None else round(p50 * 1000, 1),
+                "latency_p99_ms": "" if p99 is None else round(p99 * 1000, 1),
+                "frames_sent": int(d_sent),
+                "clients": int(common.metric_sum(m, "splatcast_clients")),
+                "clients_dropped_total": int(common.metric_sum(m, "splatcast_clients_dropped_total"))}
+
+    sampler = common.Sampler(server.proc.pid, a.interval, a.csv, extra)
+    sampler.start()
+    try:
+        out, _ = viewers.communicate(timeout=a.seconds + 120)
+    except subprocess.TimeoutExpired:
+        viewers.kill()
+        out = ""
+    sampler.stop()
+    alive = server.alive()
+    rc = server.stop()
+    s = [x for x in sampler.samples if x[0] >= a.warmup]
+    n = max(1, len(s) // 10)
+    first = sum(x[2] for x in s[:n]) / n if s else 0
+    last = sum(x[2] for x in s[-n:]) / n if s else 0
+    p99s = [x[3]["latency_p99_ms"] for x in s if x[3].get("latency_p99_ms") not in ("", None)]
+    import json
+    try:
+        view = json.loads(out.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        view = {}
+    summary = {"seconds": a.seconds, "viewers": a.viewers, "phones": a.phones,
+               "rss_mb_first_tenth": round(first, 1), "rss_mb_last_tenth": round(last, 1),
+               "rss_growth_percent": round(100 * (last - first) / first, 2) if first else None,
+               "latency_p99_ms_first_tenth": p99s[:max(1, len(p99s) // 10)],
+               "latency_p99_ms_last_tenth": p99s[-max(1, len(p99s) // 10):],
+               "latency_p99_ms_max_interval": max(p99s) if p99s else None,
+               "server": sampler.summary(), "viewers_summary": view.get("reader", {}),
+               "server_alive": alive, "exit_code": rc, "csv": a.csv}
+    summary["pass"] = bool(alive and rc == 0 and summary["rss_growth_percent"] is not None and
+                           summary["rss_growth_percent"] < 5)
+    common.write_json(a.out, summary)
+    return 0 if summary["pass"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
