@@ -4,6 +4,8 @@
 // A stopped pixel keeps t_final and gets t = 0, so later splats change nothing there.
 #include <cmath>
 
+// GCC 12 reports the AVX-512 intrinsics' internal _mm512_undefined_ps() as maybe-uninitialized.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 
 #include "cpu_internal.h"
@@ -13,6 +15,13 @@ namespace {
 constexpr float kAlphaMin = 1.0f / 255.0f;
 constexpr float kAlphaMax = 0.99f;
 constexpr float kTMin = 1e-4f;
+
+// A tile's splats lie scattered over the depth-sorted array: fetch a few list entries ahead.
+constexpr int kPrefetch = 12;
+inline void Prefetch(const Splat* g) {
+  __builtin_prefetch(g);
+  __builtin_prefetch(reinterpret_cast<const char*>(g) + sizeof(Splat) - 1);
+}
 
 void InitTile(int w, int h, TileState* s) {
   for (int i = 0; i < 256; ++i) {
@@ -33,7 +42,7 @@ int64_t BlendTileScalar(const Splat* splats, const uint32_t* order, int count, i
     const Splat& g = splats[order[n]];
     int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < h ? g.y1 - oy : h;
     int xs = g.x0 > ox ? g.x0 - ox : 0, xe = g.x1 - ox < w ? g.x1 - ox : w;
-    const float inv_a = 1.0f / g.con_a;
+    const float inv_a = 1.0f / g.con_a();
     for (int y = ys; y < ye; ++y) {
       const float dy = g.v - float(oy + y);
       int x0, x1;
@@ -43,7 +52,7 @@ int64_t BlendTileScalar(const Splat* splats, const uint32_t* order, int count, i
         if (s->t[i] == 0.0f) continue;
         ++evals;
         const float dx = g.u - float(ox + x);
-        const float power = -0.5f * (g.con_a * dx * dx + g.con_c * dy * dy) - g.con_b * dx * dy;
+        const float power = -0.5f * (g.con_a() * dx * dx + g.con_c * dy * dy) - g.con_b * dx * dy;
         if (power > 0.0f) continue;
         const float alpha = std::fmin(kAlphaMax, g.opacity * std::exp(power));
         if (alpha < kAlphaMin) continue;
@@ -104,9 +113,9 @@ __attribute__((target("avx2,fma"))) static inline uint32_t VectorMask(const Spla
   const __m256 row_lo = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256 row_hi = _mm256_setr_ps(8, 9, 10, 11, 12, 13, 14, 15);
   const __m256 v = _mm256_set1_ps(g.v - float(oy));
-  const __m256 a = _mm256_set1_ps(g.con_a), b = _mm256_set1_ps(g.con_b);
+  const __m256 a = _mm256_set1_ps(g.con_a()), b = _mm256_set1_ps(g.con_b);
   const __m256 c = _mm256_set1_ps(g.con_c), level = _mm256_set1_ps(g.level);
-  const __m256 inv_a = _mm256_set1_ps(1.0f / g.con_a);
+  const __m256 inv_a = _mm256_set1_ps(1.0f / g.con_a());
   const __m256 u = _mm256_set1_ps(g.u - float(ox));
   const __m256 one = _mm256_set1_ps(1.0f);
   const __m256 zero = _mm256_setzero_ps();
@@ -161,12 +170,13 @@ __attribute__((target("avx2,fma"))) int64_t BlendTileAvx2(const Splat* splats,
   const __m256 tmin = _mm256_set1_ps(kTMin);
   alignas(32) float qs[16], cs[16];
   for (int n = 0; n < count && live != 0; ++n) {
+    if (n + kPrefetch < count) Prefetch(splats + order[n + kPrefetch]);
     const Splat& g = splats[order[n]];
     const int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < h ? g.y1 - oy : h;
     if (ys >= ye) continue;
     uint32_t todo = VectorMask(g, ox, oy, ys, ye, qs, cs) & live;
     if (!todo) continue;
-    const __m256 pa = _mm256_set1_ps(-0.5f * g.con_a);
+    const __m256 pa = _mm256_set1_ps(g.pa);
     const __m256 opacity = _mm256_set1_ps(g.opacity);
     const __m256 cr = _mm256_set1_ps(g.r), cg = _mm256_set1_ps(g.g), cb = _mm256_set1_ps(g.b);
     const __m256 du0 = _mm256_sub_ps(_mm256_set1_ps(g.u - float(ox)), lane);
@@ -211,6 +221,193 @@ __attribute__((target("avx2,fma"))) int64_t BlendTileAvx2(const Splat* splats,
     _mm256_store_ps(s->t_final + i, _mm256_blendv_ps(_mm256_load_ps(s->t_final + i), t, running));
   }
   return vector_evals * 8;
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// AVX-512: one 16-pixel tile row per vector, with that row's running state in registers.
+// Round by round (kBlendChunk splats of the tile's front-to-back list), phase 1 finds for each
+// splat the rows whose chord of the alpha >= 1/255 ellipse (see RowSpan) meets the tile and
+// appends a 32-byte record per row to that row's list: (u, -A/2, -B dy, -C dy^2 / 2, o, r, g, b).
+// Phase 2 walks each row's records in list order with T, C in registers: the same per-pixel
+// tests in the same order as the reference, so skipping rows only drops pairs with alpha < 1/255.
+// A stopped lane leaves the live mask and keeps its T (= t_final); a row ends when no lane lives.
+#define SPLATCAST_TARGET_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma,bmi")))
+
+bool HasAvx512() {
+  __builtin_cpu_init();
+  return HasAvx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl");
+}
+
+// exp(x) for x <= 0 as 2^n 2^f, n = round(x log2 e), |f| <= 1/2, 2^f by a degree-5 fit
+// (relative error 2.4e-7) and 2^n by vscalefps; with the rounding of x log2 e, < 7e-7 relative
+// for the powers that matter (> -6). preprocess.cpp's CullLevel margin accounts for it.
+SPLATCAST_TARGET_AVX512 static inline __m512 Exp16(__m512 x) {
+  const __m512 t = _mm512_mul_ps(_mm512_max_ps(x, _mm512_set1_ps(-87.0f)),
+                                 _mm512_set1_ps(1.44269504088896341f));
+  const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m512 f = _mm512_sub_ps(t, n);
+  __m512 p = _mm512_set1_ps(0.0013278165133669972f);
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.009675555862486362f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.055507078766822815f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.24022118747234344f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.6931469440460205f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
+  return _mm512_scalef_ps(p, n);
+}
+
+// One tile row's running state: transmittance, colour and the lanes still blending.
+struct RowState {
+  __m512 t, cr, cg, cb;
+  __mmask16 live;
+};
+
+SPLATCAST_TARGET_AVX512 static inline RowState LoadRow(const TileState* s, int r, __mmask16 live) {
+  return {_mm512_load_ps(s->t + 16 * r), _mm512_load_ps(s->r + 16 * r),
+          _mm512_load_ps(s->g + 16 * r), _mm512_load_ps(s->b + 16 * r), live};
+}
+
+SPLATCAST_TARGET_AVX512 static inline void StoreRow(const RowState& st, int r, TileState* s) {
+  _mm512_store_ps(s->t + 16 * r, st.t);
+  _mm512_store_ps(s->r + 16 * r, st.cr);
+  _mm512_store_ps(s->g + 16 * r, st.cg);
+  _mm512_store_ps(s->b + 16 * r, st.cb);
+}
+
+// One record (one splat on one row): the reference's per-pixel tests for 16 pixels at once.
+SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendRecord(
+    const float* rec, __m512 px, RowState* st) {
+  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
+  const __m512 dx = _mm512_sub_ps(_mm512_set1_ps(rec[0]), px);
+  const __m512 power = _mm512_fmadd_ps(
+      _mm512_fmadd_ps(_mm512_set1_ps(rec[1]), dx, _mm512_set1_ps(rec[2])), dx,
+      _mm512_set1_ps(rec[3]));
+  const __m512 alpha = _mm512_min_ps(_mm512_set1_ps(kAlphaMax),
+                                     _mm512_mul_ps(_mm512_set1_ps(rec[4]), Exp16(power)));
+  // valid does not depend on the running state, so only T and the live mask carry over.
+  __mmask16 valid = _mm512_cmp_ps_mask(power, zero, _CMP_LE_OQ);
+  valid = _mm512_mask_cmp_ps_mask(valid, alpha, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
+  const __m512 next = _mm512_mul_ps(st->t, _mm512_sub_ps(one, alpha));
+  const __mmask16 ge = _mm512_cmp_ps_mask(next, _mm512_set1_ps(kTMin), _CMP_GE_OQ);
+  const __mmask16 vl = valid & st->live;
+  const __mmask16 blend = vl & ge;
+  const __m512 wgt = _mm512_mul_ps(alpha, st->t);
+  st->cr = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[5]), wgt, st->cr, blend);
+  st->cg = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[6]), wgt, st->cg, blend);
+  st->cb = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[7]), wgt, st->cb, blend);
+  st->t = _mm512_mask_mov_ps(st->t, blend, next);
+  st->live = __mmask16(st->live & ~(vl & ~ge));  // lanes that stopped leave
+}
+
+SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint32_t* order,
+                                                 int count, int ox, int oy, int w, int h,
+                                                 TileState* s) {
+  const __m512 lane = _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512 px = _mm512_add_ps(_mm512_set1_ps(float(ox)), lane);  // pixel x of each lane
+  const __m512 py = _mm512_add_ps(_mm512_set1_ps(float(oy)), lane);  // pixel y of each row
+  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
+  const __m512 width = _mm512_set1_ps(float(w));
+  const __mmask16 lanes = __mmask16(w >= 16 ? 0xffffu : (1u << w) - 1u);
+  uint32_t rows_live = h >= 16 ? 0xffffu : (1u << h) - 1u;
+  __mmask16 live[16];
+  for (int r = 0; r < 16; ++r) {
+    live[r] = lanes;
+    _mm512_store_ps(s->t + 16 * r, one);
+    _mm512_store_ps(s->r + 16 * r, zero);
+    _mm512_store_ps(s->g + 16 * r, zero);
+    _mm512_store_ps(s->b + 16 * r, zero);
+  }
+  alignas(64) float qs[16], cs[16];
+  int nrec[16];
+  int64_t records = 0;
+  for (int base = 0; base < count && rows_live != 0; base += kBlendChunk) {
+    const int end = count - base < kBlendChunk ? count : base + kBlendChunk;
+    for (int r = 0; r < 16; ++r) nrec[r] = 0;
+    // Phase 1: rows of each splat that can reach alpha >= 1/255.
+    for (int n = base; n < end; ++n) {
+      if (n + kPrefetch < count) Prefetch(splats + order[n + kPrefetch]);
+      const Splat& g = splats[order[n]];
+      const int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < 16 ? g.y1 - oy : 16;
+      if (ys >= ye) continue;
+      uint32_t rows = ((ye >= 16 ? 0xffffu : (1u << ye) - 1u) & ~((1u << ys) - 1u)) & rows_live;
+      if (rows == 0) continue;
+      const __m512 dy = _mm512_sub_ps(_mm512_set1_ps(g.v), py);
+      const __m512 bdy = _mm512_mul_ps(_mm512_set1_ps(g.con_b), dy);
+      const __m512 cdy = _mm512_mul_ps(_mm512_set1_ps(g.con_c), dy);
+      _mm512_store_ps(qs, _mm512_sub_ps(zero, bdy));
+      _mm512_store_ps(cs, _mm512_mul_ps(_mm512_set1_ps(-0.5f), _mm512_mul_ps(cdy, dy)));
+      const float a = g.con_a();
+      const __m512 cdd = _mm512_fmsub_ps(cdy, dy, _mm512_set1_ps(g.level));
+      const __m512 disc = _mm512_fmsub_ps(bdy, bdy, _mm512_mul_ps(_mm512_set1_ps(a), cdd));
+      const __m512 root = _mm512_sqrt_ps(_mm512_max_ps(disc, zero));
+      const __m512 inv_a = _mm512_set1_ps(1.0f / a);
+      const __m512 ul = _mm512_set1_ps(g.u - float(ox));
+      // Tile-local columns [lo, hi] (widened by a pixel) where the row meets the ellipse.
+      const __m512 lo = _mm512_sub_ps(_mm512_fnmadd_ps(_mm512_sub_ps(root, bdy), inv_a, ul), one);
+      const __m512 hi = _mm512_add_ps(_mm512_fmadd_ps(_mm512_add_ps(root, bdy), inv_a, ul), one);
+      __mmask16 m = _mm512_cmp_ps_mask(disc, zero, _CMP_GE_OQ);
+      m = _mm512_mask_cmp_ps_mask(m, lo, width, _CMP_LT_OQ);
+      m = _mm512_mask_cmp_ps_mask(m, hi, zero, _CMP_GE_OQ);
+      rows &= uint32_t(m);
+      if (rows == 0) continue;
+      const __m256 record = _mm256_loadu_ps(&g.u);  // u, pa, (b, c replaced below), o, r, g, b
+      do {
+        const int r = __builtin_ctz(rows);
+        rows &= rows - 1;
+        float* rec = s->rec[r][nrec[r]++];
+        _mm256_store_ps(rec, record);
+        rec[2] = qs[r];
+        rec[3] = cs[r];
+      } while (rows != 0);
+    }
+    // Phase 2: blend each row's records front to back, two rows at a time so that the two
+    // dependency chains (T -> next -> T) overlap.
+    int rows[16], nrows = 0;
+    for (uint32_t todo = rows_live; todo != 0; todo &= todo - 1) {
+      const int r = __builtin_ctz(todo);
+      if (nrec[r] > 0) rows[nrows++] = r;
+    }
+    for (int j = 0; j < nrows; j += 2) {
+      const int ra = rows[j], rb = j + 1 < nrows ? rows[j + 1] : -1;
+      RowState a = LoadRow(s, ra, live[ra]);
+      const float* rec_a = s->rec[ra][0];
+      // A row whose last lane stops ends its list there (n = k).
+      int ka = 0, kb = 0, na = nrec[ra], nb = rb >= 0 ? nrec[rb] : 0;
+      if (rb >= 0) {
+        RowState b = LoadRow(s, rb, live[rb]);
+        const float* rec_b = s->rec[rb][0];
+        while (ka < na && kb < nb) {
+          BlendRecord(rec_a + 8 * ka, px, &a);
+          BlendRecord(rec_b + 8 * kb, px, &b);
+          ++ka;
+          if (!a.live) na = ka;
+          ++kb;
+          if (!b.live) nb = kb;
+        }
+        while (kb < nb) {
+          BlendRecord(rec_b + 8 * kb, px, &b);
+          ++kb;
+          if (!b.live) nb = kb;
+        }
+        records += nb;
+        StoreRow(b, rb, s);
+        live[rb] = b.live;
+        if (b.live == 0) rows_live &= ~(1u << rb);
+      }
+      while (ka < na) {
+        BlendRecord(rec_a + 8 * ka, px, &a);
+        ++ka;
+        if (!a.live) na = ka;
+      }
+      records += na;
+      StoreRow(a, ra, s);
+      live[ra] = a.live;
+      if (a.live == 0) rows_live &= ~(1u << ra);
+    }
+  }
+  for (int i = 0; i < 256; i += 16) _mm512_store_ps(s->t_final + i, _mm512_load_ps(s->t + i));
+  return records * 16;
 }
 
 }  // namespace splatcast::render::cpu

@@ -22,6 +22,7 @@ struct PreprocessParams {
   float grid_x, grid_y;  // tiles per row / column
   int width, height;
   float modifier;   // scale modifier
+  bool alpha_cull;  // trim boxes and rows to where alpha can reach 1/255 (exact; see Splat)
 };
 
 // Writes splats[i] and keys[i] (float bits of the view depth, or kCulled) for i in [begin, end).
@@ -33,22 +34,31 @@ int64_t PreprocessAvx2(const PreprocessParams& p, const scene::GaussianCloud& cl
 
 // A projected Gaussian, ready to blend. The pixel box [x0, x1) x [y0, y1) is the part of its
 // 3-sigma tile rectangle where alpha can still reach 1/255 (outside, the reference skips every
-// pixel anyway), clipped to the image.
+// pixel anyway), clipped to the image. The first 32 bytes are the AVX-512 blend's per-row record
+// with con_b, con_c replaced by that row's terms (see BlendTileAvx512).
 struct alignas(16) Splat {
-  float u, v;        // pixel-space mean, in the reference's integer-pixel convention
-  float con_a, con_b, con_c;  // conic (inverse 2D covariance)
+  float u;           // pixel-space mean, in the reference's integer-pixel convention
+  float pa;          // -A / 2, A = con_a (exact: con_a = -2 pa)
+  float con_b, con_c;  // conic (inverse 2D covariance) off-diagonal and yy terms
   float opacity;
   float r, g, b;
-  float level;       // 2 ln(255 o) with a 0.2 % margin: alpha >= 1/255 needs quad form <= level
+  float v;
+  float level;       // alpha >= 1/255 needs quad form <= 2 ln(255 o); level adds the margins
   int16_t x0, x1, y0, y1;
+  float con_a() const { return -2.0f * pa; }
 };
 static_assert(sizeof(Splat) == 48);
 
-// Per-tile accumulation state, kTileSize x kTileSize pixels, row-major.
+// Splats per round of the AVX-512 blend (bounds the per-row record lists).
+inline constexpr int kBlendChunk = 64;
+
+// Per-tile accumulation state, kTileSize x kTileSize pixels, row-major, plus the AVX-512
+// blend's per-row records.
 struct alignas(64) TileState {
   float t[256];        // running transmittance; 0 once the pixel stopped
   float t_final[256];  // transmittance at the stop
   float r[256], g[256], b[256];
+  alignas(64) float rec[16][kBlendChunk][8];
 };
 
 // Blends splats[order[0..count)] (front to back) into a fresh tile whose origin is (ox, oy) and
@@ -57,6 +67,8 @@ int64_t BlendTileScalar(const Splat* splats, const uint32_t* order, int count, i
                         int w, int h, TileState* state);
 int64_t BlendTileAvx2(const Splat* splats, const uint32_t* order, int count, int ox, int oy,
                       int w, int h, TileState* state);
+int64_t BlendTileAvx512(const Splat* splats, const uint32_t* order, int count, int ox, int oy,
+                        int w, int h, TileState* state);
 
 // Columns [*x0, *x1) (tile-local, within [xs, xe)) of row offset dy = v - py where the splat can
 // reach alpha >= 1/255: the chord of the ellipse A dx^2 + 2 B dx dy + C dy^2 <= level, widened
@@ -64,7 +76,7 @@ int64_t BlendTileAvx2(const Splat* splats, const uint32_t* order, int count, int
 inline bool RowSpan(const Splat& g, float dy, float inv_a, int ox, int xs, int xe, int* x0,
                     int* x1) {
   const float bdy = g.con_b * dy;
-  const float disc = bdy * bdy - g.con_a * (g.con_c * dy * dy - g.level);
+  const float disc = bdy * bdy - g.con_a() * (g.con_c * dy * dy - g.level);
   if (!(disc >= 0.0f)) return false;
   const float root = __builtin_sqrtf(disc);
   // dx = u - px in [(-bdy - root) / A, (-bdy + root) / A]  =>  px in [u - hi, u - lo].
@@ -78,5 +90,6 @@ inline bool RowSpan(const Splat& g, float dy, float inv_a, int ox, int xs, int x
   return true;
 }
 bool HasAvx2();
+bool HasAvx512();
 
 }  // namespace splatcast::render::cpu

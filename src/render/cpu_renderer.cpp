@@ -34,7 +34,7 @@ inline uint8_t To8(float x) {
 class CpuRenderer final : public Renderer {
  public:
   explicit CpuRenderer(const CpuRendererOptions& options)
-      : simd_(options.allow_simd && cpu::HasAvx2()) {
+      : path_(PickPath(options)), alpha_cull_(options.alpha_cull) {
     if (options.pool) {
       pool_ = options.pool;
     } else {
@@ -44,7 +44,9 @@ class CpuRenderer final : public Renderer {
     blend_state_.resize(size_t(pool_->size()));
   }
 
-  std::string_view Name() const override { return simd_ ? "cpu-avx2" : "cpu-scalar"; }
+  std::string_view Name() const override {
+    return path_ == Path::kAvx512 ? "cpu-avx512" : path_ == Path::kAvx2 ? "cpu-avx2" : "cpu-scalar";
+  }
   const RenderStats& LastStats() const override { return stats_; }
 
   Status Render(const scene::GaussianCloud& cloud, const scene::Camera& camera,
@@ -55,8 +57,17 @@ class CpuRenderer final : public Renderer {
                   const RenderOptions& options);
   void SortAndBin();
   void Blend(const scene::Camera& camera, const RenderOptions& options, const RenderTarget& t);
+  void BlendTile(uint32_t tile, int worker, const float bg[3], const RenderTarget& target);
 
-  bool simd_;
+  enum class Path { kScalar, kAvx2, kAvx512 };
+  static Path PickPath(const CpuRendererOptions& o) {
+    if (!o.allow_simd || o.simd == CpuSimd::kScalar) return Path::kScalar;
+    if (o.simd != CpuSimd::kAvx2 && cpu::HasAvx512()) return Path::kAvx512;
+    return cpu::HasAvx2() ? Path::kAvx2 : Path::kScalar;
+  }
+
+  const Path path_;
+  const bool alpha_cull_;
   std::unique_ptr<scene::ThreadPool> own_pool_;
   scene::ThreadPool* pool_ = nullptr;
   RenderStats stats_;
@@ -71,7 +82,9 @@ class CpuRenderer final : public Renderer {
   std::vector<uint32_t> tile_counts_;  // [chunk][tile]
   std::vector<uint32_t> tile_start_;   // tiles + 1
   std::vector<uint32_t> pairs_;        // position in sorted_ per (tile, Gaussian), tile-major
-  std::vector<uint32_t> tile_order_;   // tiles, heaviest first
+  static constexpr int kBlock = 4;     // blend task: kBlock x kBlock tiles
+  std::vector<uint32_t> block_order_;  // blend tasks, heaviest first
+  std::vector<uint32_t> block_pairs_;  // pairs per block
   std::vector<int64_t> evals_;         // per worker
   std::vector<std::unique_ptr<cpu::TileState>> blend_state_;
 };
@@ -146,11 +159,12 @@ void CpuRenderer::Preprocess(const scene::GaussianCloud& cloud, const scene::Cam
   pp.width = width_;
   pp.height = height_;
   pp.modifier = modifier;
+  pp.alpha_cull = alpha_cull_;
   (void)deg;
   (void)kcoef;
   pool_->ParallelRange(int64_t(n), 2048, [&](int64_t begin, int64_t end, int worker) {
     non_finite_[size_t(worker)] +=
-        simd_ ? cpu::PreprocessAvx2(pp, cloud, begin, end, splats_.data(), keys_.data())
+        path_ != Path::kScalar ? cpu::PreprocessAvx2(pp, cloud, begin, end, splats_.data(), keys_.data())
               : cpu::PreprocessScalar(pp, cloud, begin, end, splats_.data(), keys_.data());
   });
   for (int64_t b : non_finite_) stats_.dropped_non_finite += b;
@@ -263,13 +277,58 @@ void CpuRenderer::SortAndBin() {
         for (int tx = tx0; tx <= tx1; ++tx) pairs_[cursor[ty * tiles_x_ + tx]++] = uint32_t(k);
     }
   });
-  // Heaviest tiles first, so that the dynamic schedule ends with small tasks.
-  tile_order_.resize(size_t(tiles));
-  for (int t = 0; t < tiles; ++t) tile_order_[size_t(t)] = uint32_t(t);
-  std::sort(tile_order_.begin(), tile_order_.end(), [&](uint32_t x, uint32_t y) {
-    const uint32_t cx = tile_start_[x + 1] - tile_start_[x], cy = tile_start_[y + 1] - tile_start_[y];
-    return cx != cy ? cx > cy : x < y;
+  // Blend tasks are blocks of kBlock x kBlock tiles, walked row by row inside, so that a core
+  // finds most of a tile's splats in its cache from the neighbouring tiles; blocks go heaviest
+  // first (by pair count), so that the dynamic schedule ends with small tasks.
+  const int bx = (tiles_x_ + kBlock - 1) / kBlock, by = (tiles_y_ + kBlock - 1) / kBlock;
+  block_order_.resize(size_t(bx) * by);
+  block_pairs_.assign(size_t(bx) * by, 0);
+  for (int t = 0; t < tiles; ++t) {
+    const int b = (t / tiles_x_) / kBlock * bx + (t % tiles_x_) / kBlock;
+    block_pairs_[size_t(b)] += tile_start_[size_t(t) + 1] - tile_start_[size_t(t)];
+  }
+  for (int b = 0; b < bx * by; ++b) block_order_[size_t(b)] = uint32_t(b);
+  std::sort(block_order_.begin(), block_order_.end(), [&](uint32_t x, uint32_t y) {
+    return block_pairs_[x] != block_pairs_[y] ? block_pairs_[x] > block_pairs_[y] : x < y;
   });
+}
+
+void CpuRenderer::BlendTile(uint32_t tile, int worker, const float bg[3],
+                            const RenderTarget& target) {
+  const int ox = int(tile % uint32_t(tiles_x_)) * kTileSize;
+  const int oy = int(tile / uint32_t(tiles_x_)) * kTileSize;
+  const int w = std::min(kTileSize, width_ - ox), h = std::min(kTileSize, height_ - oy);
+  cpu::TileState* st = blend_state_[size_t(worker)].get();
+  const uint32_t b = tile_start_[tile], e = tile_start_[tile + 1];
+  const int count = int(e - b);
+  const uint32_t* list = pairs_.data() + b;
+  evals_[size_t(worker)] +=
+      path_ == Path::kAvx512 ? cpu::BlendTileAvx512(sorted_.data(), list, count, ox, oy, w, h, st)
+      : path_ == Path::kAvx2 ? cpu::BlendTileAvx2(sorted_.data(), list, count, ox, oy, w, h, st)
+                             : cpu::BlendTileScalar(sorted_.data(), list, count, ox, oy, w, h, st);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int i = y * kTileSize + x;
+      const float t = st->t_final[i];
+      const float r = st->r[i] + t * bg[0], g = st->g[i] + t * bg[1], bl = st->b[i] + t * bg[2];
+      const size_t p = size_t(oy + y) * size_t(width_) + size_t(ox + x);
+      if (target.frame) {
+        float* out = &target.frame->color[p * 3];
+        out[0] = r;
+        out[1] = g;
+        out[2] = bl;
+        target.frame->transmittance[p] = t;
+      }
+      if (target.image) {
+        const int ch = target.image->channels;
+        uint8_t* out = &target.image->pixels[p * size_t(ch)];
+        out[0] = To8(r);
+        out[1] = To8(g);
+        out[2] = To8(bl);
+        if (ch == 4) out[3] = To8(1.0f - t);
+      }
+    }
+  }
 }
 
 void CpuRenderer::Blend(const scene::Camera& camera, const RenderOptions& options,
@@ -281,41 +340,13 @@ void CpuRenderer::Blend(const scene::Camera& camera, const RenderOptions& option
   for (auto& s : blend_state_)
     if (!s) s = std::make_unique<cpu::TileState>();
   const float bg[3] = {options.background.x(), options.background.y(), options.background.z()};
-  const int tiles = tiles_x_ * tiles_y_;
-  pool_->ParallelFor(tiles, [&](int64_t task, int worker) {
-    const uint32_t tile = tile_order_[size_t(task)];
-    const int ox = int(tile % uint32_t(tiles_x_)) * kTileSize;
-    const int oy = int(tile / uint32_t(tiles_x_)) * kTileSize;
-    const int w = std::min(kTileSize, width_ - ox), h = std::min(kTileSize, height_ - oy);
-    cpu::TileState* st = blend_state_[size_t(worker)].get();
-    const uint32_t b = tile_start_[tile], e = tile_start_[tile + 1];
-    const int count = int(e - b);
-    evals_[size_t(worker)] +=
-        simd_ ? cpu::BlendTileAvx2(sorted_.data(), pairs_.data() + b, count, ox, oy, w, h, st)
-              : cpu::BlendTileScalar(sorted_.data(), pairs_.data() + b, count, ox, oy, w, h, st);
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const int i = y * kTileSize + x;
-        const float t = st->t_final[i];
-        const float r = st->r[i] + t * bg[0], g = st->g[i] + t * bg[1], bl = st->b[i] + t * bg[2];
-        const size_t p = size_t(oy + y) * size_t(width_) + size_t(ox + x);
-        if (target.frame) {
-          float* out = &target.frame->color[p * 3];
-          out[0] = r;
-          out[1] = g;
-          out[2] = bl;
-          target.frame->transmittance[p] = t;
-        }
-        if (target.image) {
-          const int ch = target.image->channels;
-          uint8_t* out = &target.image->pixels[p * size_t(ch)];
-          out[0] = To8(r);
-          out[1] = To8(g);
-          out[2] = To8(bl);
-          if (ch == 4) out[3] = To8(1.0f - t);
-        }
-      }
-    }
+  const int bx = (tiles_x_ + kBlock - 1) / kBlock;
+  pool_->ParallelFor(int64_t(block_order_.size()), [&](int64_t task, int worker) {
+    const int block = int(block_order_[size_t(task)]);
+    const int tx0 = block % bx * kBlock, ty0 = block / bx * kBlock;
+    for (int ty = ty0; ty < std::min(ty0 + kBlock, tiles_y_); ++ty)
+      for (int tx = tx0; tx < std::min(tx0 + kBlock, tiles_x_); ++tx)
+        BlendTile(uint32_t(ty * tiles_x_ + tx), worker, bg, target);
   });
   for (int64_t e : evals_) stats_.evaluations += e;
 }

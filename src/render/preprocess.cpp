@@ -14,6 +14,31 @@
 #include "sh.h"
 
 namespace splatcast::render::cpu {
+namespace {
+
+// The quad-form level beyond which the blend's alpha is certainly < 1/255, from the exact
+// level0 = 2 ln(255 o): 0.2 % relative, plus the blend's float error on the power, which grows
+// with the magnitude of its terms inside the box (<= 2 level k + A + C, k = a c / det being the
+// conic's conditioning 1 / (1 - rho^2)), plus the exp approximations (< 1e-6 relative, so
+// < 2e-6 on the quad form).
+// Without alpha culling: infinity, so that the box is the whole tile rectangle and every row of
+// every tile is evaluated, as in the reference.
+inline float CullLevel(float level0, float a, float c, float det_inv, bool cull) {
+  if (!cull) return INFINITY;
+  const float k = a * c * det_inv;
+  return level0 * 1.002f + 4e-6f * (2.0f * level0 * k + (a + c) * det_inv) + 4e-6f;
+}
+
+__attribute__((target("avx2,fma"))) inline __m256 CullLevel8(__m256 level0, __m256 a, __m256 c,
+                                                             __m256 det_inv) {
+  const __m256 k = _mm256_mul_ps(_mm256_mul_ps(a, c), det_inv);
+  const __m256 terms = _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(2.0f), level0), k,
+                                       _mm256_mul_ps(_mm256_add_ps(a, c), det_inv));
+  return _mm256_fmadd_ps(_mm256_set1_ps(4e-6f), terms,
+                         _mm256_fmadd_ps(level0, _mm256_set1_ps(1.002f), _mm256_set1_ps(4e-6f)));
+}
+
+}  // namespace
 
 int64_t PreprocessScalar(const PreprocessParams& p, const scene::GaussianCloud& cloud,
                          int64_t begin, int64_t end, Splat* splats, uint32_t* keys) {
@@ -101,8 +126,7 @@ int64_t PreprocessScalar(const PreprocessParams& p, const scene::GaussianCloud& 
       const int ry1 = int(std::clamp((v + radius + kTile - 1) / kTile, 0.0f, gy));
       if (rx0 >= rx1 || ry0 >= ry1) continue;
       // Exact-output trim: outside the box of {alpha >= 1/255} every pixel is skipped anyway.
-      // The margin (0.1 % + 1 px) covers float rounding of the conic in the blend.
-      const float level = 2.0f * std::log(255.0f * op);
+      const float level = CullLevel(2.0f * std::log(255.0f * op), a, c, det_inv, p.alpha_cull);
       const float hx = std::sqrt(level * a) * 1.001f + 1.0f;
       const float hy = std::sqrt(level * c) * 1.001f + 1.0f;
       const float fx0 = std::max(std::ceil(u - hx), float(rx0 * kTile));
@@ -125,14 +149,14 @@ int64_t PreprocessScalar(const PreprocessParams& p, const scene::GaussianCloud& 
       Splat& s = splats[i];
       s.u = u;
       s.v = v;
-      s.con_a = c * det_inv;
+      s.pa = -0.5f * (c * det_inv);
       s.con_b = -b * det_inv;
       s.con_c = a * det_inv;
       s.opacity = op;
       s.r = rgb[0];
       s.g = rgb[1];
       s.b = rgb[2];
-      s.level = level * 1.002f;
+      s.level = level;
       s.x0 = int16_t(fx0);
       s.x1 = int16_t(fx1);
       s.y0 = int16_t(fy0);
@@ -295,7 +319,10 @@ __attribute__((target("avx2,fma"))) int64_t PreprocessAvx2(const PreprocessParam
     ok = _mm256_and_ps(ok, _mm256_and_ps(_mm256_cmp_ps(rx0, rx1, _CMP_LT_OQ),
                                          _mm256_cmp_ps(ry0, ry1, _CMP_LT_OQ)));
     // Box where alpha can reach 1/255, with the same margins as the scalar loop.
-    const __m256 level = _mm256_mul_ps(two, LogPositive(_mm256_mul_ps(_mm256_set1_ps(255.0f), op)));
+    const __m256 level = p.alpha_cull
+        ? CullLevel8(_mm256_mul_ps(two, LogPositive(_mm256_mul_ps(_mm256_set1_ps(255.0f), op))),
+                     a, c, det_inv)
+        : _mm256_set1_ps(INFINITY);
     const __m256 hx = _mm256_fmadd_ps(_mm256_sqrt_ps(_mm256_max_ps(zero, _mm256_mul_ps(level, a))), _mm256_set1_ps(1.001f), one);
     const __m256 hy = _mm256_fmadd_ps(_mm256_sqrt_ps(_mm256_max_ps(zero, _mm256_mul_ps(level, c))), _mm256_set1_ps(1.001f), one);
     const __m256 fx0 = _mm256_max_ps(_mm256_ceil_ps(_mm256_sub_ps(u, hx)), _mm256_mul_ps(rx0, tile));
@@ -368,14 +395,14 @@ __attribute__((target("avx2,fma"))) int64_t PreprocessAvx2(const PreprocessParam
     const int ok_mask = _mm256_movemask_ps(ok);
     _mm256_store_ps(o_u, u);
     _mm256_store_ps(o_v, v);
-    _mm256_store_ps(o_a, _mm256_mul_ps(c, det_inv));
+    _mm256_store_ps(o_a, _mm256_mul_ps(_mm256_set1_ps(-0.5f), _mm256_mul_ps(c, det_inv)));
     _mm256_store_ps(o_b, _mm256_sub_ps(zero, _mm256_mul_ps(b, det_inv)));
     _mm256_store_ps(o_c, _mm256_mul_ps(a, det_inv));
     _mm256_store_ps(o_op, op);
     _mm256_store_ps(o_r, cr);
     _mm256_store_ps(o_g, cg);
     _mm256_store_ps(o_bl, cb);
-    _mm256_store_ps(o_level, _mm256_mul_ps(level, _mm256_set1_ps(1.002f)));
+    _mm256_store_ps(o_level, level);
     _mm256_store_ps(o_z, vz);
     _mm256_store_ps(o_x0, fx0);
     _mm256_store_ps(o_x1, fx1);
@@ -389,7 +416,7 @@ __attribute__((target("avx2,fma"))) int64_t PreprocessAvx2(const PreprocessParam
       Splat& s = splats[i + l];
       s.u = o_u[l];
       s.v = o_v[l];
-      s.con_a = o_a[l];
+      s.pa = o_a[l];
       s.con_b = o_b[l];
       s.con_c = o_c[l];
       s.opacity = o_op[l];

@@ -33,7 +33,9 @@ void ToImage(const FrameBuffer& frame, int channels, core::Image* image) {
   }
 }
 
-std::string_view CpuSimdPath() { return cpu::HasAvx2() ? "avx2" : "scalar"; }
+std::string_view CpuSimdPath() {
+  return cpu::HasAvx512() ? "avx512" : cpu::HasAvx2() ? "avx2" : "scalar";
+}
 
 Result<std::unique_ptr<Renderer>> CreateRenderer(std::string_view backend,
                                                  const CpuRendererOptions& cpu_options) {

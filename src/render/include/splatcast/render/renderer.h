@@ -73,10 +73,18 @@ class Renderer {
   virtual const RenderStats& LastStats() const = 0;
 };
 
+// SIMD paths of the CPU renderer; a path the machine lacks falls back to the next one down.
+enum class CpuSimd { kBest, kAvx512, kAvx2, kScalar };
+
 struct CpuRendererOptions {
   scene::ThreadPool* pool = nullptr;  // borrowed; when null the renderer owns a pool of `threads`
   int threads = 0;                    // 0 = all hardware threads
-  bool allow_simd = true;             // false forces the portable scalar blend loop
+  bool allow_simd = true;             // false forces the portable scalar loops
+  CpuSimd simd = CpuSimd::kBest;      // the most capable path to use
+  // Skip the (Gaussian, pixel) pairs outside the ellipse where alpha can reach 1/255, at tile,
+  // row and span level. Exact: the image is identical with it off (the reference's full tile
+  // rectangles, much slower), which the tests check.
+  bool alpha_cull = true;
 };
 std::unique_ptr<Renderer> CreateCpuRenderer(const CpuRendererOptions& options = {});
 
@@ -88,7 +96,7 @@ Result<std::unique_ptr<Renderer>> CreateRenderer(std::string_view backend,
 Status ValidateImageSize(int width, int height);
 // Float frame -> 8-bit RGB/RGBA with the rounding of RenderTarget::image.
 void ToImage(const FrameBuffer& frame, int channels, core::Image* image);
-// Which SIMD path the CPU blend uses on this machine ("avx2" or "scalar").
+// Which SIMD path the CPU blend uses on this machine by default ("avx512", "avx2" or "scalar").
 std::string_view CpuSimdPath();
 
 }  // namespace splatcast::render
