@@ -51,6 +51,8 @@ TEST_F(DemoAvatarTest, FastMatchesReferenceFromEightViewpoints) {
   ASSERT_TRUE(animated_->SetFrame(expr, pose, translation).has_value());
   const scene::GaussianCloud& cloud = animated_->cloud();
   auto renderer = CreateCpuRenderer({.threads = 2});
+  auto avx2 = CreateCpuRenderer({.threads = 2, .simd = CpuSimd::kAvx2});
+  auto full = CreateCpuRenderer({.threads = 2, .alpha_cull = false});
   for (int view = 0; view < 8; ++view) {
     scene::OrbitCamera orbit;
     orbit.yaw_degrees = 45.0f * float(view);
@@ -70,6 +72,15 @@ TEST_F(DemoAvatarTest, FastMatchesReferenceFromEightViewpoints) {
     size_t covered = 0;
     for (float t : ref.transmittance) covered += t < 0.5f;
     EXPECT_GT(covered, ref.transmittance.size() / 10) << "view " << view;
+    // The AVX2 path (when the default is AVX-512) and the exactness of the alpha cull.
+    FrameBuffer other, unculled;
+    ASSERT_TRUE(avx2->Render(cloud, cam, options, {.frame = &other}).has_value());
+    const auto agree2 = test::Compare(other.color, ref.color);
+    EXPECT_GE(agree2.psnr, 60.0) << "view " << view;
+    EXPECT_GE(agree2.within_one_level, 0.999) << "view " << view;
+    ASSERT_TRUE(full->Render(cloud, cam, options, {.frame = &unculled}).has_value());
+    EXPECT_TRUE(unculled.color == frame.color) << "view " << view;
+    EXPECT_TRUE(unculled.transmittance == frame.transmittance) << "view " << view;
     std::printf("view %d: PSNR %.1f dB, %.4f%% within 1/255, %zu%% covered\n", view, agree.psnr,
                 100.0 * agree.within_one_level, covered * 100 / ref.transmittance.size());
   }

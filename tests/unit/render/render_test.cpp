@@ -2,6 +2,8 @@
 #include <cstdlib>
 #include <new>
 #include <atomic>
+#include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -30,13 +32,26 @@ struct SceneCase {
   int count;
   int sh_degree;
   int width, height;
-  bool simd;
+  CpuSimd simd;
 };
+
+// True when this machine runs the requested path itself (not a fallback).
+bool Supported(CpuSimd simd) {
+  const std::string_view best = CpuSimdPath();
+  if (simd == CpuSimd::kAvx512) return best == "avx512";
+  if (simd == CpuSimd::kAvx2) return best == "avx512" || best == "avx2";
+  return true;
+}
+
+const char* PathName(CpuSimd simd) {
+  return simd == CpuSimd::kAvx512 ? "avx512" : simd == CpuSimd::kAvx2 ? "avx2" : "scalar";
+}
 
 class FastVsReference : public ::testing::TestWithParam<SceneCase> {};
 
 TEST_P(FastVsReference, MatchesReferenceOnRandomScenes) {
   const SceneCase p = GetParam();
+  if (!Supported(p.simd)) GTEST_SKIP() << PathName(p.simd) << " not available on this CPU";
   const auto cloud = RandomScene(p.seed, p.count, p.sh_degree);
   // A camera slightly off-axis so that SH directions and EWA clamps vary.
   scene::Camera cam = FrontCamera(p.width, p.height);
@@ -44,9 +59,10 @@ TEST_P(FastVsReference, MatchesReferenceOnRandomScenes) {
              Eigen::Vector3f(0, -1, 0));
   RenderOptions options;
   options.background = Eigen::Vector3f(0.2f, 0.5f, 0.9f);
-  auto renderer = CreateCpuRenderer({.pool = nullptr, .threads = 2, .allow_simd = p.simd});
+  auto renderer = CreateCpuRenderer({.threads = 2, .simd = p.simd});
   FrameBuffer frame;
   ASSERT_TRUE(renderer->Render(cloud, cam, options, {.frame = &frame}).has_value());
+  EXPECT_EQ(renderer->Name(), std::string("cpu-") + PathName(p.simd));
   const auto ref = RenderReference(cloud, cam, options.background);
   const auto agree = Compare(frame.color, ref.color);
   EXPECT_GE(agree.psnr, 60.0);
@@ -61,17 +77,118 @@ TEST_P(FastVsReference, MatchesReferenceOnRandomScenes) {
   for (float t : ref.transmittance) stopped += (t < 0.01f);
   EXPECT_GT(stopped, 0u);
   RecordProperty("psnr", std::to_string(agree.psnr));
-  std::printf("seed %u: PSNR %.1f dB, %.4f%% within 1/255, max |d| %.4f, visible %lld pairs %lld\n",
-              p.seed, agree.psnr, 100.0 * agree.within_one_level, agree.max_abs,
+  std::printf("%s seed %u: PSNR %.1f dB, %.4f%% within 1/255, max |d| %.4f, visible %lld pairs %lld\n",
+              PathName(p.simd), p.seed, agree.psnr, 100.0 * agree.within_one_level, agree.max_abs,
               (long long)st.visible, (long long)st.pairs);
+}
+
+std::vector<SceneCase> AllPaths(std::vector<SceneCase> cases) {
+  std::vector<SceneCase> out;
+  for (CpuSimd simd : {CpuSimd::kAvx512, CpuSimd::kAvx2, CpuSimd::kScalar})
+    for (SceneCase c : cases) {
+      c.simd = simd;
+      out.push_back(c);
+    }
+  return out;
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Scenes, FastVsReference,
-    ::testing::Values(SceneCase{1, 1500, 0, 128, 128, true}, SceneCase{2, 1500, 1, 97, 61, true},
-                      SceneCase{3, 1500, 2, 120, 90, true}, SceneCase{4, 2500, 3, 128, 96, true},
-                      SceneCase{5, 1500, 3, 100, 100, false},
-                      SceneCase{6, 400, 1, 33, 17, true}));
+    ::testing::ValuesIn(AllPaths({SceneCase{1, 1500, 0, 128, 128, {}},
+                                  SceneCase{2, 1500, 1, 97, 61, {}},
+                                  SceneCase{3, 1500, 2, 120, 90, {}},
+                                  SceneCase{4, 2500, 3, 128, 96, {}},
+                                  SceneCase{5, 1500, 3, 100, 100, {}},
+                                  SceneCase{6, 400, 1, 33, 17, {}}})));
+
+// Needles and discs: strongly anisotropic Gaussians (up to 1000:1, so conics far from round),
+// sizes from sub-pixel to larger than the image, and opacities just above 1/255 (where the
+// alpha >= 1/255 ellipse is tiny) up to 1. The hardest case for the alpha-cull margins.
+scene::GaussianCloud NeedleScene(uint32_t seed, int count) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> uni(0.0f, 1.0f);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  scene::GaussianCloud c;
+  c.Resize(size_t(count), 0);
+  const float opacities[] = {1.0f / 255.0f * 1.0001f, 1.0f / 255.0f * 1.05f, 0.02f, 0.5f,
+                             0.999f, 1.0f};
+  for (int i = 0; i < count; ++i) {
+    c.pos_x[i] = normal(rng) * 0.3f;
+    c.pos_y[i] = normal(rng) * 0.3f;
+    c.pos_z[i] = 0.5f + uni(rng) * 2.0f;
+    const float big = std::exp(-6.0f + 5.0f * uni(rng));
+    c.scale_x[i] = big;
+    c.scale_y[i] = big * std::exp(-7.0f * uni(rng));
+    c.scale_z[i] = big * std::exp(-7.0f * uni(rng));
+    float q[4] = {normal(rng), normal(rng), normal(rng), normal(rng)};
+    const float qn = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) + 1e-12f;
+    c.rot_w[i] = q[0] / qn;
+    c.rot_x[i] = q[1] / qn;
+    c.rot_y[i] = q[2] / qn;
+    c.rot_z[i] = q[3] / qn;
+    c.opacity[i] = opacities[i % 6];
+    for (int ch = 0; ch < 3; ++ch) c.Sh(size_t(i), 0, ch) = 1.5f * normal(rng);
+  }
+  return c;
+}
+
+// The alpha cull (opacity-aware boxes for the tile lists, row chords of the alpha >= 1/255
+// ellipse inside a tile) may only drop pairs that the reference skips anyway, so the image must
+// be bit-identical to evaluating every pixel of every tile of the 3-sigma rectangles, on every
+// SIMD path, while doing far fewer evaluations.
+TEST(RenderCulling, AlphaCullIsExact) {
+  struct Scene {
+    const char* name;
+    scene::GaussianCloud cloud;
+    int min_saving;  // the cull must cut evaluations at least by this factor
+  };
+  std::vector<Scene> scenes;
+  scenes.push_back({"random", RandomScene(31, 3000, 3), 1});  // mostly opaque: early stops
+  scenes.push_back({"needles", NeedleScene(32, 3000), 4});
+  scenes.push_back({"needles2", NeedleScene(33, 1500), 4});
+  scene::Camera cam = FrontCamera(150, 110);
+  cam.LookAt(Eigen::Vector3f(0.05f, 0.02f, 0.0f), Eigen::Vector3f(0, 0, 1.5f),
+             Eigen::Vector3f(0, -1, 0));
+  RenderOptions options;
+  options.background = Eigen::Vector3f(0.1f, 0.7f, 0.4f);
+  for (CpuSimd simd : {CpuSimd::kAvx512, CpuSimd::kAvx2, CpuSimd::kScalar}) {
+    if (!Supported(simd)) continue;
+    auto culled = CreateCpuRenderer({.threads = 2, .simd = simd});
+    auto full = CreateCpuRenderer({.threads = 2, .simd = simd, .alpha_cull = false});
+    for (const Scene& sc : scenes) {
+      FrameBuffer a, b;
+      ASSERT_TRUE(culled->Render(sc.cloud, cam, options, {.frame = &a}).has_value());
+      ASSERT_TRUE(full->Render(sc.cloud, cam, options, {.frame = &b}).has_value());
+      EXPECT_TRUE(a.color == b.color) << PathName(simd) << " " << sc.name;
+      EXPECT_TRUE(a.transmittance == b.transmittance) << PathName(simd) << " " << sc.name;
+      const auto& sa = culled->LastStats();
+      const auto& sb = full->LastStats();
+      EXPECT_LT(sa.pairs, sb.pairs) << sc.name;
+      EXPECT_LT(sa.evaluations * sc.min_saving, sb.evaluations) << sc.name;
+      std::printf("%s %s: pairs %lld vs %lld, evaluations %lld vs %lld\n", PathName(simd),
+                  sc.name, (long long)sa.pairs, (long long)sb.pairs, (long long)sa.evaluations,
+                  (long long)sb.evaluations);
+    }
+  }
+}
+
+// The three paths agree with each other closely (they differ only by exp and FMA rounding).
+TEST(RenderCulling, SimdPathsAgree) {
+  const auto cloud = NeedleScene(34, 2000);
+  const scene::Camera cam = FrontCamera(128, 128);
+  FrameBuffer scalar;
+  auto reference_path = CreateCpuRenderer({.simd = CpuSimd::kScalar});
+  ASSERT_TRUE(reference_path->Render(cloud, cam, {}, {.frame = &scalar}).has_value());
+  for (CpuSimd simd : {CpuSimd::kAvx512, CpuSimd::kAvx2}) {
+    if (!Supported(simd)) continue;
+    FrameBuffer f;
+    auto renderer = CreateCpuRenderer({.simd = simd});
+    ASSERT_TRUE(renderer->Render(cloud, cam, {}, {.frame = &f}).has_value());
+    const auto agree = Compare(f.color, scalar.color);
+    EXPECT_GE(agree.psnr, 80.0) << PathName(simd);
+    EXPECT_GE(agree.within_one_level, 0.9999) << PathName(simd);
+  }
+}
 
 // One isotropic Gaussian straight ahead: Sigma2D = (f s / z)^2 I + 0.3 I, so the image is
 // o * exp(-d^2 / (2 sigma^2)) * colour over a black background, peak min(0.99, o) * colour.
