@@ -67,6 +67,17 @@ class Avatar {
   // The FLAME parameters stored with the avatar (empty when none).
   const FlameSequence& flame_param() const { return flame_param_; }
 
+  // The face-local Gaussians that Update transforms (activations applied: linear scales, unit
+  // quaternions), for renderers that do the binding themselves (render_gl). Opacity and SH are
+  // those of cloud().
+  struct LocalGaussians {
+    std::span<const float> x, y, z, sx, sy, sz, qw, qx, qy, qz;
+  };
+  LocalGaussians local() const {
+    return {local_x_, local_y_, local_z_, local_sx_, local_sy_, local_sz_,
+            local_qw_, local_qx_, local_qy_, local_qz_};
+  }
+
   // World-space Gaussians: for a bound avatar as of the last Update, for a static scene always.
   const scene::GaussianCloud& cloud() const { return cloud_; }
 

@@ -1,0 +1,94 @@
+// The OpenGL compute renderer: the CPU tile rasterizer's stages as GLSL 4.50 compute passes
+// (preprocess with SH and, for bound avatars, the GaussianAvatars world transform; key
+// generation; a stable GPU radix sort; tile ranges; tile blending with the reference's rules),
+// in a headless context (EGL device, EGL surfaceless, or OSMesa). Same images as
+// render::CreateCpuRenderer up to float rounding (PSNR >= 45 dB, checked in tests).
+//
+// Threading: one object per rendering thread. It may be created on any thread; each call makes
+// its context current on the calling thread and leaves it current there, so a second thread can
+// use the renderer only after ReleaseContext() on the first.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include <splatcast/avatar/avatar.h>
+#include <splatcast/core/result.h>
+#include <splatcast/render/renderer.h>
+
+namespace splatcast::render_gl {
+
+struct GlRendererOptions {
+  // "auto" (egl-device, then egl-surfaceless, then osmesa), or one of them.
+  std::string platform = "auto";
+  int device = -1;  // egl-device index (eglQueryDevicesEXT order); -1 = hardware devices first
+};
+
+class GlRenderer : public render::Renderer {
+ public:
+  // kUnavailable when no OpenGL 4.5 core context can be created (the message lists what each
+  // platform lacked) or a shader does not compile.
+  static Result<std::unique_ptr<GlRenderer>> Create(const GlRendererOptions& options = {});
+  ~GlRenderer() override;
+
+  // render::Renderer: uploads the cloud and renders it (blocking until the frame is read back).
+  std::string_view Name() const override { return name_; }
+  Status Render(const scene::GaussianCloud& cloud, const scene::Camera& camera,
+                const render::RenderOptions& options, const render::RenderTarget& target) override;
+  const render::RenderStats& LastStats() const override { return stats_; }
+
+  // The bound-avatar path: the avatar's local Gaussians, opacity, SH and bindings and the mesh
+  // faces are uploaded once; each frame then uploads only the posed vertices, and the face
+  // frames and world transform run on the GPU. `avatar` must be bound, `faces` its mesh's
+  // (3 * avatar.num_faces() indices) and `num_vertices` the posed mesh's vertex count.
+  Status SetAvatar(const avatar::Avatar& avatar, std::span<const int32_t> faces, int num_vertices);
+  // Renders the avatar posed by `vertices` (3 * num_vertices floats, e.g.
+  // AnimatedAvatar::vertices()). kInvalidArgument without SetAvatar or on a wrong size /
+  // non-finite vertex.
+  Status RenderAvatar(std::span<const float> vertices, const scene::Camera& camera,
+                      const render::RenderOptions& options, const render::RenderTarget& target);
+
+  // Asynchronous form of the two calls above: Submit* queues the frame on the GPU (uploads,
+  // dispatches and the copy into the persistently mapped read-back buffer, then a fence) and
+  // returns at once; Collect waits for the fence and writes the target. One frame in flight;
+  // Submit while one is pending collects it first into nowhere. The CPU can pose the next frame
+  // or encode the previous one in between.
+  Status SubmitCloud(const scene::GaussianCloud& cloud, const scene::Camera& camera,
+                     const render::RenderOptions& options, const render::RenderTarget& target);
+  Status SubmitAvatar(std::span<const float> vertices, const scene::Camera& camera,
+                      const render::RenderOptions& options, const render::RenderTarget& target);
+  Status Collect();
+
+  // "egl-device", "egl-surfaceless" or "osmesa", and the driver's version/renderer strings.
+  const std::string& platform() const;
+  const std::string& description() const;
+  // Lets another thread make the context current (see the threading note above).
+  void ReleaseContext();
+
+  class Impl;
+
+ private:
+  explicit GlRenderer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  std::string name_;
+  render::RenderStats stats_;
+};
+
+// Backend selection for the server and the CLI.
+struct Backend {
+  std::unique_ptr<render::Renderer> renderer;
+  GlRenderer* gl = nullptr;     // renderer as a GlRenderer when the GL backend was chosen
+  std::string name;             // "gl" or "cpu"
+  std::string fallback_reason;  // non-empty when "auto" fell back to the CPU: why GL failed
+};
+
+// backend: "auto" (GL, else the CPU with fallback_reason set and a warning logged), "gl" (GL or
+// kUnavailable with the reason), "cpu". kInvalidArgument for any other name.
+Result<Backend> CreateRenderer(std::string_view backend,
+                               const render::CpuRendererOptions& cpu_options = {},
+                               const GlRendererOptions& gl_options = {});
+
+}  // namespace splatcast::render_gl

@@ -1,0 +1,246 @@
+// The GL renderer against the CPU renderer (itself checked against the scalar reference in
+// tests/unit/render) on random scenes with tiny, huge, behind-camera, degenerate and non-finite
+// Gaussians, every context platform, both output kinds, the async path and bad input.
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include <splatcast/render/renderer.h>
+#include <splatcast/render_gl/gl_renderer.h>
+#include <splatcast/scene/camera.h>
+
+#include "../render/scene_fixtures.h"
+#include "gl_test_util.h"
+
+namespace splatcast::render_gl {
+namespace {
+
+using splatcast::test::Compare;
+using splatcast::test::RandomScene;
+
+scene::Camera OffAxisCamera(int w, int h) {
+  scene::Camera cam;
+  cam.SetIntrinsicsFromFovY(w, h, 40.0f);
+  cam.LookAt(Eigen::Vector3f(0.1f, -0.05f, 0.0f), Eigen::Vector3f(0, 0, 1.6f),
+             Eigen::Vector3f(0, -1, 0));
+  return cam;
+}
+
+render::RenderOptions Options() {
+  render::RenderOptions o;
+  o.background = Eigen::Vector3f(0.2f, 0.5f, 0.9f);
+  return o;
+}
+
+struct CpuFrame {
+  render::FrameBuffer frame;
+  render::RenderStats stats;
+};
+
+CpuFrame RenderCpu(const scene::GaussianCloud& cloud, const scene::Camera& cam,
+                   const render::RenderOptions& o) {
+  auto cpu = render::CreateCpuRenderer({.threads = 2});
+  CpuFrame f;
+  EXPECT_TRUE(cpu->Render(cloud, cam, o, {.frame = &f.frame}).has_value());
+  f.stats = cpu->LastStats();
+  return f;
+}
+
+struct SceneCase {
+  uint32_t seed;
+  int count;
+  int sh_degree;
+  int width, height;
+};
+
+class GlVsCpu : public ::testing::TestWithParam<SceneCase> {};
+
+TEST_P(GlVsCpu, RandomScenesMatch) {
+  SPLATCAST_REQUIRE_GL(gl);
+  const SceneCase p = GetParam();
+  const auto cloud = RandomScene(p.seed, p.count, p.sh_degree);
+  const scene::Camera cam = OffAxisCamera(p.width, p.height);
+  const auto o = Options();
+  render::FrameBuffer frame;
+  ASSERT_TRUE(gl->Render(cloud, cam, o, {.frame = &frame}).has_value());
+  const CpuFrame cpu = RenderCpu(cloud, cam, o);
+  const auto color = Compare(frame.color, cpu.frame.color);
+  const auto trans = Compare(frame.transmittance, cpu.frame.transmittance);
+  EXPECT_GE(color.psnr, 45.0);
+  EXPECT_GE(trans.psnr, 45.0);
+  EXPECT_GE(color.within_one_level, 0.995);
+  // Same culling: visible counts and pair counts agree up to a Gaussian on a rounding edge.
+  const auto& st = gl->LastStats();
+  EXPECT_NEAR(double(st.visible), double(cpu.stats.visible), 2.0 + 0.002 * double(cpu.stats.visible));
+  EXPECT_NEAR(double(st.pairs), double(cpu.stats.pairs), 4.0 + 0.002 * double(cpu.stats.pairs));
+  EXPECT_LT(st.visible, st.gaussians);
+  EXPECT_GT(st.visible, 0);
+  std::printf("seed %u (%dx%d, SH %d): PSNR %.1f dB colour, %.1f dB T, %.4f%% within 1/255, "
+              "visible %lld/%lld, pairs %lld/%lld (gl/cpu)\n",
+              p.seed, p.width, p.height, p.sh_degree, color.psnr, trans.psnr,
+              100.0 * color.within_one_level, (long long)st.visible,
+              (long long)cpu.stats.visible, (long long)st.pairs, (long long)cpu.stats.pairs);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, GlVsCpu,
+                         ::testing::Values(SceneCase{1, 1500, 0, 128, 128},
+                                           SceneCase{2, 1500, 1, 97, 61},
+                                           SceneCase{3, 1500, 2, 120, 90},
+                                           SceneCase{4, 2500, 3, 128, 96},
+                                           SceneCase{6, 400, 1, 33, 17}));
+
+TEST(GlRenderer, EveryContextPlatformRendersTheSameImage) {
+  SPLATCAST_REQUIRE_GL(shared);
+  const auto cloud = RandomScene(11, 600, 2);
+  const scene::Camera cam = OffAxisCamera(64, 48);
+  const auto o = Options();
+  const CpuFrame cpu = RenderCpu(cloud, cam, o);
+  int rendered = 0;
+  for (const char* platform : {"egl-device", "egl-surfaceless", "osmesa"}) {
+    auto r = GlRenderer::Create({.platform = platform});
+    if (!r) {
+      // Each is present on the Debian build machine (Mesa 22.3); elsewhere, say which is not.
+      ADD_FAILURE() << platform << ": " << r.error().ToString();
+      continue;
+    }
+    EXPECT_EQ((*r)->platform(), platform);
+    render::FrameBuffer frame;
+    ASSERT_TRUE((*r)->Render(cloud, cam, o, {.frame = &frame}).has_value()) << platform;
+    EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0) << platform;
+    ++rendered;
+  }
+  EXPECT_EQ(rendered, 3);
+}
+
+TEST(GlRenderer, ImageTargetsMatchTheCpuRounding) {
+  SPLATCAST_REQUIRE_GL(gl);
+  const auto cloud = RandomScene(5, 1200, 3);
+  const scene::Camera cam = OffAxisCamera(80, 64);
+  const auto o = Options();
+  auto cpu = render::CreateCpuRenderer({.threads = 2});
+  for (int channels : {3, 4}) {
+    core::Image a(1, 1, channels), b(1, 1, channels);
+    ASSERT_TRUE(gl->Render(cloud, cam, o, {.image = &a}).has_value());
+    ASSERT_TRUE(cpu->Render(cloud, cam, o, {.image = &b}).has_value());
+    ASSERT_EQ(a.width, 80);
+    ASSERT_EQ(a.height, 64);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    size_t close = 0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) close += std::abs(int(a.pixels[i]) - int(b.pixels[i])) <= 1;
+    EXPECT_GE(double(close) / double(a.pixels.size()), 0.995) << channels << " channels";
+  }
+}
+
+TEST(GlRenderer, PairBuffersGrowWhenHugeGaussiansCoverEveryTile) {
+  SPLATCAST_REQUIRE_GL(gl);
+  // 300 large Gaussians in front of the camera: each touches most of the 256 tiles, far more
+  // pairs than the first guess of the pair capacity.
+  scene::GaussianCloud cloud = RandomScene(21, 300, 0);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    cloud.pos_z[i] = 1.5f + 0.001f * float(i);
+    cloud.scale_x[i] = cloud.scale_y[i] = 0.5f;
+    cloud.scale_z[i] = 0.1f;
+    cloud.opacity[i] = 0.05f;
+  }
+  const scene::Camera cam = OffAxisCamera(256, 256);
+  const auto o = Options();
+  render::FrameBuffer frame;
+  ASSERT_TRUE(gl->Render(cloud, cam, o, {.frame = &frame}).has_value());
+  const CpuFrame cpu = RenderCpu(cloud, cam, o);
+  EXPECT_GT(gl->LastStats().pairs, 4 * 300 + 4096);
+  // Equal up to Gaussians whose trimmed box lands on a rounding edge (the CPU's AVX2 log).
+  EXPECT_NEAR(double(gl->LastStats().pairs), double(cpu.stats.pairs), 0.002 * double(cpu.stats.pairs));
+  EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0);
+}
+
+TEST(GlRenderer, EmptyCloudGivesTheBackground) {
+  SPLATCAST_REQUIRE_GL(gl);
+  scene::GaussianCloud empty;
+  render::FrameBuffer frame;
+  ASSERT_TRUE(gl->Render(empty, OffAxisCamera(40, 24), Options(), {.frame = &frame}).has_value());
+  for (size_t p = 0; p < frame.transmittance.size(); ++p) {
+    ASSERT_EQ(frame.transmittance[p], 1.0f);
+    ASSERT_FLOAT_EQ(frame.color[p * 3 + 2], 0.9f);
+  }
+}
+
+TEST(GlRenderer, NonFiniteGaussiansAreSkippedAndCounted) {
+  SPLATCAST_REQUIRE_GL(gl);
+  auto cloud = RandomScene(8, 800, 1);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cloud.pos_x[3] = nan;
+  cloud.scale_y[10] = std::numeric_limits<float>::infinity();
+  cloud.opacity[20] = nan;
+  cloud.Sh(30, 0, 1) = nan;  // caught in the SH colour, if it survives culling
+  const scene::Camera cam = OffAxisCamera(64, 64);
+  render::FrameBuffer frame;
+  ASSERT_TRUE(gl->Render(cloud, cam, Options(), {.frame = &frame}).has_value());
+  const CpuFrame cpu = RenderCpu(cloud, cam, Options());
+  EXPECT_GE(gl->LastStats().dropped_non_finite, 3);
+  EXPECT_EQ(gl->LastStats().dropped_non_finite, cpu.stats.dropped_non_finite);
+  for (float x : frame.color) ASSERT_TRUE(std::isfinite(x));
+  EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0);
+}
+
+TEST(GlRenderer, SubmitThenCollectEqualsRender) {
+  SPLATCAST_REQUIRE_GL(gl);
+  const auto cloud = RandomScene(9, 700, 1);
+  const scene::Camera cam = OffAxisCamera(48, 48);
+  render::FrameBuffer a, b;
+  ASSERT_TRUE(gl->Render(cloud, cam, Options(), {.frame = &a}).has_value());
+  ASSERT_TRUE(gl->SubmitCloud(cloud, cam, Options(), {.frame = &b}).has_value());
+  EXPECT_TRUE(b.color.empty());  // nothing written before Collect
+  ASSERT_TRUE(gl->Collect().has_value());
+  EXPECT_EQ(a.color, b.color);
+  EXPECT_EQ(a.transmittance, b.transmittance);
+  EXPECT_FALSE(gl->Collect().has_value());  // nothing in flight any more
+}
+
+TEST(GlRenderer, BadInputFailsWithAClearError) {
+  SPLATCAST_REQUIRE_GL(gl);
+  const auto cloud = RandomScene(1, 10, 0);
+  render::FrameBuffer frame;
+  scene::Camera cam = OffAxisCamera(32, 32);
+  EXPECT_FALSE(gl->Render(cloud, cam, Options(), {}).has_value());
+  cam.width = 0;
+  auto st = gl->Render(cloud, cam, Options(), {.frame = &frame});
+  ASSERT_FALSE(st.has_value());
+  EXPECT_NE(st.error().message.find("0x32"), std::string::npos) << st.error().message;
+  auto broken = cloud;
+  broken.opacity.pop_back();
+  EXPECT_FALSE(gl->Render(broken, OffAxisCamera(32, 32), Options(), {.frame = &frame}).has_value());
+  // The renderer still works afterwards.
+  EXPECT_TRUE(gl->Render(cloud, OffAxisCamera(32, 32), Options(), {.frame = &frame}).has_value());
+  auto unknown = GlRenderer::Create({.platform = "vulkan"});
+  ASSERT_FALSE(unknown.has_value());
+  EXPECT_EQ(unknown.error().code, ErrorCode::kInvalidArgument);
+}
+
+TEST(BackendSelection, NamesAndFallback) {
+  auto cpu = CreateRenderer("cpu", {.threads = 1});
+  ASSERT_TRUE(cpu.has_value());
+  EXPECT_EQ(cpu->name, "cpu");
+  EXPECT_EQ(cpu->gl, nullptr);
+  EXPECT_TRUE(cpu->fallback_reason.empty());
+  auto bogus = CreateRenderer("vulkan");
+  ASSERT_FALSE(bogus.has_value());
+  EXPECT_EQ(bogus.error().code, ErrorCode::kInvalidArgument);
+  // A platform that cannot exist makes "gl" fail and "auto" fall back, saying why.
+  auto gl_bad = CreateRenderer("gl", {}, {.platform = "egl-device", .device = 99});
+  ASSERT_FALSE(gl_bad.has_value());
+  EXPECT_EQ(gl_bad.error().code, ErrorCode::kUnavailable);
+  auto fallback = CreateRenderer("auto", {.threads = 1}, {.platform = "egl-device", .device = 99});
+  ASSERT_TRUE(fallback.has_value());
+  EXPECT_EQ(fallback->name, "cpu");
+  EXPECT_NE(fallback->fallback_reason.find("device 99"), std::string::npos) << fallback->fallback_reason;
+  SPLATCAST_REQUIRE_GL(gl);
+  auto chosen = CreateRenderer("auto");
+  ASSERT_TRUE(chosen.has_value());
+  EXPECT_EQ(chosen->name, "gl");
+  EXPECT_NE(chosen->gl, nullptr);
+  EXPECT_TRUE(chosen->fallback_reason.empty());
+}
+
+}  // namespace
+}  // namespace splatcast::render_gl
