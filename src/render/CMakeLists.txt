@@ -1,3 +1,4 @@
 splatcast_add_module(NAME render
-  SOURCES renderer.cpp cpu_renderer.cpp preprocess.cpp blend.cpp
-  PUBLIC_DEPS splatcast::scene splatcast::core)
+  SOURCES renderer.cpp cpu_renderer.cpp preprocess.cpp blend.cpp sequence_metrics.cpp
+  PUBLIC_DEPS splatcast::scene splatcast::core
+  PRIVATE_DEPS splatcast::image)

@@ -5,3 +5,6 @@ splatcast_add_test(NAME render_test
 splatcast_add_test(NAME render_avatar_test
   SOURCES demo_avatar_test.cpp reference_renderer.cpp
   DEPS splatcast::render splatcast::avatar splatcast::synth splatcast::flame)
+splatcast_add_test(NAME render_sequence_test
+  SOURCES sequence_metrics_test.cpp
+  DEPS splatcast::render splatcast::image splatcast::scene)
