@@ -27,7 +27,7 @@ def binary(name):
     """splatcastd / splatcast from $SPLATCASTD / $SPLATCAST, else $BUILD_DIR (default build)."""
     env = {"splatcastd": "SPLATCASTD", "splatcast": "SPLATCAST"}[name]
     if os.environ.get(env):
-        return os.environ[env]
+        return os.path.abspath(os.environ[env])
     build = os.environ.get("BUILD_DIR", os.path.join(ROOT, "build"))
     path = os.path.join(build, "server" if name == "splatcastd" else "tools", name)
     if not os.access(path, os.X_OK):
@@ -371,10 +371,48 @@ def server_fields(buf):
     return out
 
 
+def pb_fields(buf):
+    """[(field number, wire type, value)] of one protobuf message (varints, bytes, fixed)."""
+    out, p = [], 0
+
+    def varint_at(p):
+        v, shift = 0, 0
+        while True:
+            b = buf[p]
+            p += 1
+            v |= (b & 0x7F) << shift
+            shift += 7
+            if not b & 0x80:
+                return v, p
+    try:
+        while p < len(buf):
+            key, p = varint_at(p)
+            num, wire = key >> 3, key & 7
+            if wire == 0:
+                v, p = varint_at(p)
+            elif wire == 2:
+                n, p = varint_at(p)
+                v, p = buf[p:p + n], p + n
+            elif wire == 1:
+                v, p = buf[p:p + 8], p + 8
+            elif wire == 5:
+                v, p = buf[p:p + 4], p + 4
+            else:
+                break
+            out.append((num, wire, v))
+    except IndexError:
+        pass
+    return out
+
+
 def error_text(buf):
     """The message string of a ServerMessage.error, or ''."""
-    m = re.search(rb"[\x20-\x7e]{8,}", buf)
-    return m.group(0).decode() if m else ""
+    for num, wire, v in pb_fields(buf):
+        if num == 6 and wire == 2:
+            for n2, w2, v2 in pb_fields(v):
+                if n2 == 2 and w2 == 2:
+                    return v2.decode(errors="replace")
+    return ""
 
 
 def udp_socket():
@@ -389,7 +427,7 @@ def write_json(path, obj):
 
 
 def load_config(room="load", avatars=4, fps=30, size=256, bitrate=1000, listeners=True,
-                recording_dir="recordings", extra_server=""):
+                recording_dir="recordings", extra_server="", locked_room=False):
     """A room of synthetic avatars, one mocap listener per avatar (one protocol each).
     Returns (yaml, [(protocol, udp_port)] per avatar)."""
     protocols = ["facecap", "vmc", "livelink", "ifacialmocap"]
@@ -401,6 +439,9 @@ def load_config(room="load", avatars=4, fps=30, size=256, bitrate=1000, listener
               "rooms:", f"  - id: {room}", "    avatars:"]
     for i in range(avatars):
         lines += [f"      - id: a{i}", "        source: synthetic"]
+    if locked_room:  # a room with a token, for the bad-token tests
+        lines += ["  - id: locked", "    token: s3cret", "    avatars:",
+                  "      - id: locked0", "        source: synthetic"]
     phones = []
     if listeners:
         lines += ["ingest:", "  listeners:"]

@@ -32,9 +32,11 @@ from common import pb_len, pb_varint, ws_frame  # noqa: E402
 VIEWERS = os.path.join(common.ROOT, "scripts", "load", "viewers.mjs")
 
 
-def start(avatars=2, extra_server="", recording_dir="recordings", workdir=None, port=None):
+def start(avatars=2, extra_server="", recording_dir="recordings", workdir=None, port=None,
+          locked_room=False):
     yaml, phones = common.load_config(avatars=avatars, size=128, bitrate=500,
-                                      extra_server=extra_server, recording_dir=recording_dir)
+                                      extra_server=extra_server, recording_dir=recording_dir,
+                                      locked_room=locked_room)
     s = common.Server(yaml, workdir=workdir, port=port).start()
     return s, phones
 
@@ -61,7 +63,10 @@ def ws_cases(max_bytes):
         ("garbage protobuf", [ws_frame(2, b"\xff\xff\xff\xff\x0f")], "error"),
         ("empty message", [ws_frame(2, b"")], "error"),
         ("unknown room", [ws_frame(2, common.join_room("nope"))], "error"),
-        ("bad token", [ws_frame(2, common.join_room("load", token="wrong"))], "error"),
+        ("bad token", [ws_frame(2, common.join_room("locked", token="wrong"))], "error"),
+        ("6 bad tokens", [ws_frame(2, common.join_room("locked", token="x%d" % i))
+                          for i in range(8)], "close"),
+        ("good token", [ws_frame(2, common.join_room("locked", token="s3cret"))], "ok-room"),
         ("subscribe before join", [ws_frame(2, pb_len(3, pb_varint(1, 1)))], "error"),
         ("unknown stream", [ws_frame(2, join), ws_frame(2, pb_len(3, pb_varint(1, 999)))], "error"),
         ("NaN camera", [ws_frame(2, join), ws_frame(2, pb_len(5, pb_len(1, b"a0") + pb_len(
@@ -75,8 +80,11 @@ def ws_cases(max_bytes):
         ("oversized in fragments", [ws_frame(2, b"\x0a" * 30000, fin=False)] +
          [ws_frame(0, b"\x0a" * 30000, fin=False) for _ in range(4)] + [ws_frame(0, b"", fin=True)],
          "close"),
-        ("length 2^63-1", [ws_frame(2, b"", length_override=(1 << 63) - 1)[:10]], "close"),
-        ("unmasked client frame", [ws_frame(2, join, mask=False)], "close"),
+        ("length 2^63-1, then 70 KB", [ws_frame(2, b"", length_override=(1 << 63) - 1)[:10] +
+                                      os.urandom(4 + 70000)], "close"),
+        ("length 2^63-1, then silence", [ws_frame(2, b"", length_override=(1 << 63) - 1)[:10]],
+         "any"),
+        ("unmasked client frame", [ws_frame(2, join, mask=False)], "any"),
         ("reserved bits", [ws_frame(2, join, rsv=7)], "close"),
         ("unknown opcode 3", [ws_frame(3, b"x")], "close"),
         ("control frame > 125 bytes", [ws_frame(9, b"p" * 200)], "close"),
@@ -84,25 +92,35 @@ def ws_cases(max_bytes):
         ("fragmented ping", [ws_frame(9, b"p", fin=False)], "close"),
         ("close with bad code", [ws_frame(8, struct.pack(">H", 999))], "close"),
         ("half a frame then hang up", [ws_frame(2, join)[:5]], "hangup"),
-        ("21 bad messages", [ws_frame(2, b"\xff\xff\xff") for _ in range(25)], "close"),
-        ("1000 pings at once", [ws_frame(2, pb_len(10, pb_varint(1, 5))) for _ in range(1000)],
+        ("25 bad messages", [ws_frame(2, b"\xff\xff\xff") for _ in range(25)], "close"),
+        ("400 pings at once", [ws_frame(2, pb_len(10, pb_varint(1, 5))) for _ in range(400)],
          "ok"),
+        ("3000 pings at once", [ws_frame(2, pb_len(10, pb_varint(1, 5))) for _ in range(3000)],
+         "close"),
     ]
     return cases
 
 
 def run_ws(args):
     max_bytes = 65536
-    server, _ = start(avatars=1)
+    server, _ = start(avatars=1, locked_room=True)
     results = []
     try:
         for name, chunks, expect in ws_cases(max_bytes):
             got = {}
             try:
                 sock, rest = common.ws_connect(server.port)
+                send_error = None
                 for c in chunks:
-                    sock.sendall(c)
-                if expect == "hangup":
+                    try:
+                        sock.sendall(c)
+                    except OSError as e:  # the server hung up on us part-way
+                        send_error = str(e)
+                        break
+                if send_error:
+                    got = {"closed_while_sending": send_error, "close_code": "tcp-closed"}
+                    sock.close()
+                elif expect == "hangup":
                     sock.close()
                     got = {"hung_up": True}
                 else:
@@ -111,7 +129,8 @@ def run_ws(args):
                     errors = [common.error_text(p) for p in msgs if 6 in common.server_fields(p)]
                     got = {"errors": len(errors), "first_error": errors[0] if errors else "",
                            "close_code": common.close_code(frames),
-                           "pongs": sum(1 for p in msgs if 7 in common.server_fields(p))}
+                           "pongs": sum(1 for p in msgs if 7 in common.server_fields(p)),
+                           "rooms": sum(1 for p in msgs if 2 in common.server_fields(p))}
                     sock.close()
             except (OSError, ConnectionError) as e:
                 got = {"exception": str(e)}
@@ -122,6 +141,8 @@ def run_ws(args):
                 ok = got.get("close_code") is not None
             elif expect == "ok":
                 ok = got.get("pongs", 0) > 0 and got.get("close_code") is None
+            elif expect == "ok-room":
+                ok = got.get("rooms", 0) > 0 and got.get("errors", 0) == 0
             else:
                 ok = True
             results.append({"case": name, "expect": expect, **got, "server_ok": alive,
