@@ -276,7 +276,8 @@ Status GlContext::Init(GlApi::ProcLoader loader) {
   gl_.GetIntegerv(GL_MINOR_VERSION, &minor);
   const auto* version = reinterpret_cast<const char*>(gl_.GetString(GL_VERSION));
   const auto* renderer = reinterpret_cast<const char*>(gl_.GetString(GL_RENDERER));
-  description_ = std::string(version ? version : "?") + ", " + (renderer ? renderer : "?");
+  renderer_ = renderer ? renderer : "?";
+  description_ = std::string(version ? version : "?") + ", " + renderer_;
   if (major * 10 + minor < 45)
     return Unexpected(ErrorCode::kUnavailable,
                       "OpenGL " + std::to_string(major) + "." + std::to_string(minor) +

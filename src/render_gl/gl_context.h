@@ -31,6 +31,8 @@ class GlContext {
   const std::string& platform() const { return platform_; }
   // e.g. "egl-device 0 (EGL_MESA_device_software): 4.5 (Core Profile) Mesa 22.3.6, llvmpipe ..."
   const std::string& description() const { return description_; }
+  // GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)" or "NVIDIA H100 80GB HBM3/PCIe/SSE2".
+  const std::string& renderer() const { return renderer_; }
   bool HasExtension(const std::string& name) const;
 
  protected:
@@ -41,6 +43,7 @@ class GlContext {
   GlApi gl_;
   std::string platform_;
   std::string description_;
+  std::string renderer_;
   std::string extensions_;  // space separated, with a leading and trailing space
 };
 

@@ -675,7 +675,7 @@ Status GlRenderer::Impl::Collect(render::RenderStats* stats) {
 }
 
 GlRenderer::GlRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {
-  name_ = "gl (" + impl_->context().description() + ")";
+  name_ = "gl-" + impl_->context().platform() + " (" + impl_->context().renderer() + ")";
 }
 GlRenderer::~GlRenderer() = default;
 

@@ -23,6 +23,7 @@
 #include <splatcast/mapper/frame_mapper.h>
 #include <splatcast/mapper/regressor.h>
 #include <splatcast/render/renderer.h>
+#include <splatcast/render_gl/gl_renderer.h>
 #include <splatcast/scene/camera.h>
 #include <splatcast/synth/expression_preview.h>
 #include <splatcast/synth/head_model.h>
@@ -46,6 +47,7 @@ struct SceneArgs {
   std::vector<float> target = {0, 0, 0};
   std::vector<float> background = {1, 1, 1};
   int threads = 0;
+  std::string renderer = "auto";  // auto | gl | cpu
 };
 
 void AddSceneOptions(CLI::App* sub, SceneArgs& a) {
@@ -87,6 +89,7 @@ struct Session {
   bool direct = false;
   std::unique_ptr<scene::ThreadPool> pool;
   std::unique_ptr<render::Renderer> renderer;
+  render_gl::GlRenderer* gl = nullptr;  // set when the GL backend renders
   render::RenderOptions options;
 
   int Frames() const {
@@ -94,6 +97,13 @@ struct Session {
     return (frame_mapper || direct) ? int(arkit_frames.size()) : sequence.frames;
   }
   const scene::GaussianCloud& Cloud() const { return animated ? animated->cloud() : still->cloud(); }
+
+  // A bound avatar on GL is bound on the GPU from the posed vertices; everything else uploads
+  // the world-space Gaussians.
+  Status Render(const scene::Camera& camera, core::Image* image) {
+    if (gl && animated) return gl->RenderAvatar(animated->vertices(), camera, options, {.image = image});
+    return renderer->Render(Cloud(), camera, options, {.image = image});
+  }
 
   scene::Camera Camera(float extra_yaw = 0) const {
     scene::OrbitCamera o;
@@ -147,7 +157,12 @@ Result<std::unique_ptr<Session>> OpenSession(const SceneArgs& args) {
   if (!(args.radius > 0) || !(args.fovy > 0 && args.fovy < 180))
     return Unexpected(ErrorCode::kInvalidArgument, "--radius must be > 0 and --fovy in (0, 180)");
   s->pool = std::make_unique<scene::ThreadPool>(args.threads);
-  s->renderer = render::CreateCpuRenderer({.pool = s->pool.get()});
+  SPLATCAST_ASSIGN_OR_RETURN(render_gl::Backend backend,
+                             render_gl::CreateRenderer(args.renderer, {.pool = s->pool.get()}));
+  if (!backend.fallback_reason.empty())
+    std::fprintf(stderr, "--renderer auto: using the CPU renderer: %s\n", backend.fallback_reason.c_str());
+  s->renderer = std::move(backend.renderer);
+  s->gl = backend.gl;
   s->options.background = Eigen::Vector3f(args.background[0], args.background[1], args.background[2]);
 
   std::shared_ptr<flame::FlameModel> model;
@@ -191,6 +206,11 @@ Result<std::unique_ptr<Session>> OpenSession(const SceneArgs& args) {
     s->sequence = av.flame_param();
   }
   SPLATCAST_ASSIGN_OR_RETURN(s->animated, avatar::AnimatedAvatar::Create(std::move(av), model));
+  if (s->gl) {
+    const auto& f = model->faces;
+    SPLATCAST_RETURN_IF_ERROR(s->gl->SetAvatar(
+        s->animated->avatar(), std::span<const int32_t>(f.data(), size_t(f.size())), model->NumVertices()));
+  }
   return s;
 }
 
@@ -251,7 +271,7 @@ int RunRender(const RenderArgs& ra) {
     if (auto st = s.Pose(t); !st) return Fail(st.error().ToString());
     const auto t1 = std::chrono::steady_clock::now();
     const float yaw = count > 1 ? ra.turntable * float(i) / float(count) : 0.0f;
-    if (auto st = s.renderer->Render(s.Cloud(), s.Camera(yaw), s.options, {.image = &image}); !st)
+    if (auto st = s.Render(s.Camera(yaw), &image); !st)
       return Fail(st.error().ToString());
     pose_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
     render_ms += s.renderer->LastStats().total_ms;
@@ -309,7 +329,9 @@ std::string CameraJson(const scene::Camera& c) {
 }
 
 int RunExport(const ExportArgs& ea) {
-  auto session = OpenSession(ea.scene);
+  SceneArgs args = ea.scene;
+  args.renderer = "cpu";  // nothing is rendered
+  auto session = OpenSession(args);
   if (!session) return Fail(session.error().ToString());
   Session& s = **session;
   if (ea.frame < 0 || ea.frame >= s.Frames())
@@ -343,6 +365,10 @@ void RegisterRender(CLI::App& app) {
   sub->add_option("--turntable", ra->turntable, "degrees of yaw to sweep over the clip")
       ->capture_default_str();
   sub->add_option("--crf", ra->crf, "x264 quality (lower = better)")->capture_default_str();
+  sub->add_option("--renderer", ra->scene.renderer,
+                  "auto (OpenGL compute when a GL 4.5 context can be created, else CPU), gl, cpu")
+      ->check(CLI::IsMember({"auto", "gl", "cpu"}))
+      ->capture_default_str();
   SetAction(sub, [ra] { return RunRender(*ra); });
 
   auto ea = std::make_shared<ExportArgs>();

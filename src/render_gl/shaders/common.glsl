@@ -3,7 +3,8 @@
 
 // A projected Gaussian (std430: four vec4s).
 struct Splat {
-  vec4 uv_level;       // pixel-space mean (reference's integer-pixel convention), unused, unused
+  vec2 uv;             // pixel-space mean (reference's integer-pixel convention)
+  uvec2 box;           // pixels [x0, x1) x [y0, y1) where alpha can reach 1/255, 16 bits each
   vec4 conic_opacity;  // conic A, B, C (inverse 2D covariance), opacity
   vec4 color;          // SH colour, unused
   ivec4 rect;          // tiles [x0, x1) x [y0, y1) where alpha can reach 1/255

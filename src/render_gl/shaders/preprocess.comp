@@ -153,7 +153,8 @@ void main() {
   }
   int tx0 = int(fx0) / TILE, tx1 = (int(fx1) - 1) / TILE + 1;
   int ty0 = int(fy0) / TILE, ty1 = (int(fy1) - 1) / TILE + 1;
-  splats[i] = Splat(vec4(u, v, level, 0.0), vec4(c * det_inv, -b * det_inv, a * det_inv, op),
+  uvec2 box = uvec2(uint(fx0) | (uint(fx1) << 16), uint(fy0) | (uint(fy1) << 16));
+  splats[i] = Splat(vec2(u, v), box, vec4(c * det_inv, -b * det_inv, a * det_inv, op),
                     vec4(rgb, 0.0), ivec4(tx0, ty0, tx1, ty1));
   depth_bits[i] = floatBitsToUint(vz);  // positive floats order like their bits
   touched[i] = uint((tx1 - tx0) * (ty1 - ty0));

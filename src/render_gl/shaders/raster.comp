@@ -18,6 +18,7 @@ uniform int u_outputs;  // bit 0: Out8, bit 1: OutF
 shared vec4 s_mean_opacity[BATCH];  // u, v, opacity
 shared vec4 s_conic[BATCH];
 shared vec4 s_color[BATCH];
+shared uvec2 s_box[BATCH];
 shared uint s_done;
 shared uint s_evals;
 
@@ -44,13 +45,20 @@ void main() {
     uint k = start + t;
     if (k < range.y) {
       Splat s = splats[pair_vals[k]];
-      s_mean_opacity[t] = vec4(s.uv_level.xy, s.conic_opacity.w, 0.0);
+      s_mean_opacity[t] = vec4(s.uv, s.conic_opacity.w, 0.0);
+      s_box[t] = s.box;
       s_conic[t] = s.conic_opacity;
       s_color[t] = s.color;
     }
     barrier();
     uint count = min(uint(BATCH), range.y - start);
+    uvec2 up = uvec2(pix);
     for (uint j = 0u; !done && j < count; ++j) {
+      // Outside the splat's alpha >= 1/255 box the reference skips the pixel anyway.
+      uvec2 box = s_box[j];
+      if (up.x < (box.x & 0xffffu) || up.x >= (box.x >> 16) || up.y < (box.y & 0xffffu) ||
+          up.y >= (box.y >> 16))
+        continue;
       ++evals;
       vec4 mo = s_mean_opacity[j];
       vec4 con = s_conic[j];
