@@ -7,12 +7,15 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include <splatcast/arkit/blendshapes.h>
+#include <splatcast/avatar/animated_avatar.h>
+#include <splatcast/avatar/avatar.h>
 #include <splatcast/core/file.h>
 #include <splatcast/core/log.h>
 #include <splatcast/core/progress.h>
@@ -20,11 +23,16 @@
 #include <splatcast/dataset/sequence.h>
 #include <splatcast/dataset/synthetic.h>
 #include <splatcast/flame/model.h>
+#include <splatcast/image/metrics.h>
 #include <splatcast/mapper/flame_fit.h>
 #include <splatcast/mapper/frame_mapper.h>
 #include <splatcast/mapper/metrics.h>
 #include <splatcast/mapper/motion.h>
 #include <splatcast/mapper/regressor.h>
+#include <splatcast/render/renderer.h>
+#include <splatcast/render/sequence_metrics.h>
+#include <splatcast/scene/camera.h>
+#include <splatcast/scene/thread_pool.h>
 
 #include "command.h"
 
@@ -163,7 +171,76 @@ struct Row {
   double train_ms = 0;
   double predict_fps = 0;
   Eigen::MatrixXd w;             // linear models: (51, D)
+  bool images_only = false;      // a reference row with image metrics only (ground truth)
+  // Rendered with --avatar: ISI / ITF (pair-weighted over test subjects), frames rendered.
+  double isi = 0, itf = 0;
+  int rendered = 0;
+  double activity = 0;           // mean |expr| (L2) of the rendered frames: how much it moves
 };
+
+// ---- rendering for ISI / ITF -----------------------------------------------------------------
+
+// The avatar posed with each method's predicted expression and jaw (other poses zero, so that
+// only the mapping moves the image), rendered with the CPU renderer from the front.
+struct AvatarRender {
+  std::shared_ptr<flame::FlameModel> model;
+  std::unique_ptr<avatar::AnimatedAvatar> animated;
+  std::unique_ptr<scene::ThreadPool> pool;
+  std::unique_ptr<render::Renderer> renderer;
+  scene::Camera camera;
+  int max_frames = 0;
+};
+
+Result<AvatarRender> MakeAvatarRender(const flame::FlameModel& model, const std::string& path,
+                                      int size, float radius, int max_frames) {
+  if (size < image::kSsimWindow || size > 4096)
+    return MakeError(ErrorCode::kInvalidArgument, fmt::format("--render-size {} outside [11, 4096]", size));
+  if (max_frames < 2)
+    return MakeError(ErrorCode::kInvalidArgument, "--render-frames must be at least 2");
+  AvatarRender ar;
+  ar.model = std::make_shared<flame::FlameModel>(model);
+  SPLATCAST_ASSIGN_OR_RETURN(avatar::Avatar av, avatar::Avatar::Load(path, model.NumFaces()));
+  if (!av.bound())
+    return MakeError(ErrorCode::kInvalidArgument, path + ": not a FLAME-bound avatar (no binding / flame_param.npz)");
+  SPLATCAST_ASSIGN_OR_RETURN(ar.animated, avatar::AnimatedAvatar::Create(std::move(av), ar.model));
+  ar.pool = std::make_unique<scene::ThreadPool>(0);
+  ar.renderer = render::CreateCpuRenderer({.pool = ar.pool.get()});
+  scene::OrbitCamera orbit;
+  orbit.width = orbit.height = size;
+  orbit.radius = radius;
+  ar.camera = orbit.ToCamera();
+  ar.max_frames = max_frames;
+  return ar;
+}
+
+// Renders the first frames of y = [expr | jaw] (T, E + 3) and scores them; also the mean |expr|.
+Result<render::SequenceStability> RenderSequence(AvatarRender& ar, const Eigen::MatrixXd& y,
+                                                 double* activity) {
+  const int e = int(y.cols()) - 3;
+  const int frames = int(std::min<Eigen::Index>(y.rows(), ar.max_frames));
+  std::vector<float> expr(size_t(std::max(0, e))), pose(15, 0.0f), translation(3, 0.0f);
+  double act = 0;
+  auto poser = [&](int t) -> Result<const scene::GaussianCloud*> {
+    for (int k = 0; k < e; ++k) expr[size_t(k)] = float(y(t, k));
+    for (int k = 0; k < 3; ++k) pose[6 + size_t(k)] = float(y(t, e + k));  // jaw
+    act += y.row(t).head(e).norm();
+    SPLATCAST_RETURN_IF_ERROR(ar.animated->SetFrame(expr, pose, translation, ar.pool.get()));
+    return &ar.animated->cloud();
+  };
+  SPLATCAST_ASSIGN_OR_RETURN(auto st, render::RenderStability(*ar.renderer, ar.camera, {}, frames, poser));
+  if (activity) *activity = act / double(frames);
+  return st;
+}
+
+// Adds one test sequence's scores to a row, weighted by its pair count.
+void AddStability(const render::SequenceStability& st, double activity, Row* row) {
+  const double pairs = double(st.frames - 1), before = double(std::max(0, row->rendered - 1));
+  const double w = pairs / (pairs + before);
+  row->isi += w * (st.isi - row->isi);
+  row->itf += w * (st.itf - row->itf);
+  row->activity += w * (activity - row->activity);
+  row->rendered += row->rendered == 0 ? st.frames : st.frames - 1;
+}
 
 std::string Svg(const Eigen::MatrixXd& m, const std::string& title, int cell = 4) {
   const double scale = std::max(1e-12, m.cwiseAbs().maxCoeff());
@@ -214,15 +291,36 @@ std::string ErrorPlot(const std::vector<Row>& rows, const std::string& title) {
   return s + "</svg></figure>\n";
 }
 
-std::string MarkdownTable(const std::vector<Row>& rows) {
+std::string MarkdownTable(const std::vector<Row>& rows, bool images) {
   std::string s =
       "| Method | MVE (mm) | mean VE (mm) | FDD (mm) | MSI | expr RMSE | jaw RMSE (deg) | "
-      "disentanglement | train (ms) | predict (frames/s) |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n";
+      "disentanglement | train (ms) | predict (frames/s) |";
+  s += images ? " ISI | ITF (dB) |\n" : "\n";
+  s += "|---|---|---|---|---|---|---|---|---|---|";
+  s += images ? "---|---|\n" : "\n";
   for (const Row& r : rows) {
-    s += fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {:.3f} | {:.4f} | {:.3f} | {:.3f} | {} | {} |\n",
-                     r.label, r.metrics.mve * 1e3, r.metrics.mean_ve * 1e3, r.metrics.fdd * 1e3,
-                     r.metrics.msi, r.metrics.expr_rmse, r.metrics.jaw_rmse_deg, r.disentanglement,
+    if (r.images_only) {
+      s += fmt::format("| {} | - | - | - | - | - | - | - | - | - |", r.label);
+    } else {
+      s += fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {:.3f} | {:.4f} | {:.3f} | {:.3f} | {} | {} |",
+                       r.label, r.metrics.mve * 1e3, r.metrics.mean_ve * 1e3, r.metrics.fdd * 1e3,
+                       r.metrics.msi, r.metrics.expr_rmse, r.metrics.jaw_rmse_deg, r.disentanglement,
+                       r.train_ms > 0 ? fmt::format("{:.1f}", r.train_ms) : "-",
+                       r.predict_fps > 0 ? fmt::format("{:.3g}", r.predict_fps) : "-");
+    }
+    s += images ? fmt::format(" {:.4f} | {:.2f} |\n", r.isi, r.itf) : "\n";
+  }
+  return s;
+}
+
+// Cross-identity (Table-2 style): no ground truth, image metrics of the driven avatar only.
+std::string DriveTable(const std::vector<Row>& rows) {
+  std::string s =
+      "| Method | ISI | ITF (dB) | mean \\|expr\\| | frames | train (ms) | predict (frames/s) |\n"
+      "|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    s += fmt::format("| {} | {:.4f} | {:.2f} | {:.3f} | {} | {} | {} |\n", r.label, r.isi, r.itf,
+                     r.activity, r.rendered,
                      r.train_ms > 0 ? fmt::format("{:.1f}", r.train_ms) : "-",
                      r.predict_fps > 0 ? fmt::format("{:.3g}", r.predict_fps) : "-");
   }
@@ -234,6 +332,70 @@ struct Split {
   std::vector<dataset::PairedDataset> test;  // one per subject (each has its own shape)
 };
 
+// ARKit (T, 51) of a cross-identity driver: a paired dataset's arkit, or a mocap recording.
+Result<Eigen::MatrixXd> ReadDriver(const std::string& path) {
+  if (path.ends_with(".npz")) {
+    SPLATCAST_ASSIGN_OR_RETURN(auto d, dataset::ReadPairedDataset(path));
+    return d.arkit;
+  }
+  SPLATCAST_ASSIGN_OR_RETURN(auto frames, dataset::ReadSequence(path));
+  return dataset::WeightsMatrix(frames);
+}
+
+template <typename Args>
+int RunDrive(const Args& a, const std::vector<MethodSpec>& methods, const flame::FlameModel& model,
+             const Eigen::MatrixXd& prior, AvatarRender* ar) {
+  auto train = ReadAll(a.train);
+  if (!train) return Fail(train.error().ToString());
+  if (train->NumExpr() != model.NumExpr())
+    return Fail(fmt::format("datasets have {} expression coefficients, the model {}",
+                            train->NumExpr(), model.NumExpr()));
+  if (prior.cols() != model.NumExpr() + 3)
+    return Fail(fmt::format("prior has {} columns, the model needs {}", prior.cols(), model.NumExpr() + 3));
+  auto x = ReadDriver(a.drive);
+  if (!x) return Fail(x.error().ToString());
+  if (x->rows() < 2) return Fail(a.drive + ": fewer than 2 frames");
+  const Eigen::MatrixXd xs = x->topRows(std::min<Eigen::Index>(x->rows(), ar->max_frames));
+  std::vector<Row> rows;
+  core::ProgressBar bar("eval", int64_t(methods.size()), "methods");
+  for (const MethodSpec& m : methods) {
+    Row row;
+    row.label = m.prior_only ? "W_ER (prior only)" : m.options.Label();
+    if (!m.prior_only && m.options.method == mapper::Method::kRidgeEr)
+      row.label = fmt::format("RR+ER (lambda={:g})", m.options.lambda);
+    mapper::Regressor reg;
+    if (m.prior_only) {
+      reg = mapper::Regressor::FromLinear(prior, Eigen::VectorXd::Zero(prior.cols()));
+    } else {
+      const auto t0 = Clock::now();
+      auto r = mapper::Regressor::Fit(train->arkit, train->Targets(), m.options, prior);
+      if (!r) return Fail(row.label + ": " + r.error().ToString());
+      row.train_ms = MsSince(t0);
+      reg = std::move(*r);
+    }
+    const auto t0 = Clock::now();
+    const Eigen::MatrixXd pred = reg.Predict(xs);
+    row.predict_fps = double(xs.rows()) / std::max(MsSince(t0) / 1e3, 1e-9);
+    double activity = 0;
+    auto st = RenderSequence(*ar, pred, &activity);
+    if (!st) return Fail(row.label + ": " + st.error().ToString());
+    AddStability(*st, activity, &row);
+    rows.push_back(std::move(row));
+    bar.Advance();
+  }
+  bar.Finish();
+  const std::string table = DriveTable(rows);
+  std::printf("%s\n%s", a.title.c_str(), table.c_str());
+  std::printf("driver %s (%lld of %lld frames), avatar %s, models trained on %lld frames; %dx%d, %s\n",
+              a.drive.c_str(), static_cast<long long>(xs.rows()), static_cast<long long>(x->rows()),
+              a.avatar.c_str(), static_cast<long long>(train->NumFrames()), a.render_size,
+              a.render_size, std::string(ar->renderer->Name()).c_str());
+  if (!a.markdown.empty()) {
+    if (auto s = core::WriteFileText(a.markdown, table); !s) return Fail(s.error().ToString());
+  }
+  return 0;
+}
+
 void RegisterEval(CLI::App& app) {
   struct Args {
     std::string flame, prior, methods = "rr,rr+er,knn,mlp32,mlp64,prior";
@@ -242,6 +404,9 @@ void RegisterEval(CLI::App& app) {
     uint64_t seed = 0;
     std::string markdown, report, json, title = "ARKit -> FLAME mapping";
     int epochs = 200;
+    std::string avatar, drive;
+    int render_frames = 150, render_size = 256;
+    float render_radius = 0.7f;
   };
   auto a = std::make_shared<Args>();
   auto* sub = app.add_subcommand(
@@ -264,15 +429,33 @@ void RegisterEval(CLI::App& app) {
   sub->add_option("--markdown", a->markdown, "write the table as Markdown");
   sub->add_option("--report", a->report, "write an HTML report (table, W heatmaps, error plots)");
   sub->add_option("--title", a->title, "report / table title");
+  sub->add_option("--avatar", a->avatar,
+                  "GaussianAvatars avatar bound to the --flame model (e.g. `splatcast synth "
+                  "avatar`): render each method's predictions and add ISI / ITF (temporal "
+                  "stability of adjacent rendered frames) to the table");
+  sub->add_option("--drive", a->drive,
+                  "cross-identity: an ARKit sequence of another subject (paired .npz, Live Link "
+                  "Face / Face Cap / recording CSV) driving --avatar with models trained on "
+                  "--train; no ground truth, so ISI / ITF only (Table-2 style)");
+  sub->add_option("--render-frames", a->render_frames,
+                  "frames rendered per test sequence for ISI / ITF (the first ones)")
+      ->capture_default_str();
+  sub->add_option("--render-size", a->render_size, "rendered image side, pixels")
+      ->capture_default_str();
+  sub->add_option("--render-radius", a->render_radius, "camera distance, metres (fovy 20)")
+      ->capture_default_str();
   SetAction(sub, [a] {
     auto methods = ParseMethods(a->methods, a->alpha, a->lambda, a->seed);
     if (!methods) return Fail(methods.error().ToString());
     for (auto& m : *methods) m.options.mlp_max_epochs = a->epochs;
+    const bool drive = !a->drive.empty();
+    if (drive && (a->avatar.empty() || a->train.empty() || !a->test.empty() || !a->data.empty()))
+      return Fail("--drive needs --avatar and --train (the avatar subject's pairs), and no --test / --data");
     const bool self = !a->data.empty();
-    if (self == (!a->train.empty() || !a->test.empty())) {
+    if (!drive && self == (!a->train.empty() || !a->test.empty())) {
       return Fail("give either --data (self-reenactment) or --train and --test (generalisation)");
     }
-    if (!self && (a->train.empty() || a->test.empty())) return Fail("--train and --test are both needed");
+    if (!drive && !self && (a->train.empty() || a->test.empty())) return Fail("--train and --test are both needed");
     if (self && !(a->split > 0 && a->split < 1)) return Fail("--split must be in (0, 1)");
     auto model = flame::LoadFlameModel(a->flame);
     if (!model) return Fail(model.error().ToString());
@@ -280,6 +463,13 @@ void RegisterEval(CLI::App& app) {
     if (!truth) return Fail(truth.error().ToString());
     auto prior = mapper::ReadPrior(a->prior);
     if (!prior) return Fail(prior.error().ToString());
+    std::optional<AvatarRender> ar;
+    if (!a->avatar.empty()) {
+      auto made = MakeAvatarRender(*model, a->avatar, a->render_size, a->render_radius, a->render_frames);
+      if (!made) return Fail(made.error().ToString());
+      ar = std::move(*made);
+    }
+    if (drive) return RunDrive(*a, *methods, *model, *prior, &*ar);
     // Splits: self-reenactment trains one model per subject, so it is a list of splits.
     std::vector<Split> splits;
     if (self) {
@@ -365,6 +555,12 @@ void RegisterEval(CLI::App& app) {
           row.predict_fps += (double(t.NumFrames()) / std::max(sec, 1e-9)) * double(t.NumFrames()) / double(total_test);
           auto met = se->evaluator->Evaluate(pred, t.Targets());
           if (!met) return Fail(met.error().ToString());
+          if (ar) {
+            double activity = 0;
+            auto st = RenderSequence(*ar, pred, &activity);
+            if (!st) return Fail(row.label + ": " + st.error().ToString());
+            AddStability(*st, activity, &row);
+          }
           const double w = double(t.NumFrames());
           row.metrics.mve += w * met->mve;
           row.metrics.mean_ve += w * met->mean_ve;
@@ -391,11 +587,29 @@ void RegisterEval(CLI::App& app) {
       rows.push_back(std::move(row));
     }
     bar.Finish();
+    if (ar) {  // the tracked ground truth, rendered the same way: the stability to aim for
+      Row gt;
+      gt.label = "Ground truth (tracked)";
+      gt.images_only = true;
+      for (const Split& s : splits) {
+        for (const auto& t : s.test) {
+          double activity = 0;
+          auto st = RenderSequence(*ar, t.Targets(), &activity);
+          if (!st) return Fail("ground truth: " + st.error().ToString());
+          AddStability(*st, activity, &gt);
+        }
+      }
+      rows.push_back(std::move(gt));
+    }
     // Reference: the disentanglement of the generic performer's own fields (ideal locality of
     // the regions through this model), i.e. of W_ER's targets.
-    const std::string table = MarkdownTable(rows);
+    const std::string table = MarkdownTable(rows, bool(ar));
     std::printf("%s\n%s", a->title.c_str(), table.c_str());
     std::printf("test frames: %lld; %zu training split(s)\n", static_cast<long long>(total_test), splits.size());
+    if (ar) {
+      std::printf("ISI / ITF: first %d frames of each test sequence, %dx%d, %s\n",
+                  ar->max_frames, a->render_size, a->render_size, std::string(ar->renderer->Name()).c_str());
+    }
     if (!a->markdown.empty()) {
       if (auto st = core::WriteFileText(a->markdown, table); !st) return Fail(st.error().ToString());
     }
@@ -408,6 +622,7 @@ void RegisterEval(CLI::App& app) {
       html += "<table><tr><th>Method</th><th>MVE (mm)</th><th>mean VE (mm)</th><th>FDD (mm)</th><th>MSI</th>"
               "<th>expr RMSE</th><th>jaw RMSE (deg)</th><th>disentanglement</th><th>train (ms)</th></tr>";
       for (const Row& r : rows) {
+        if (r.images_only) continue;
         html += fmt::format("<tr><td>{}</td><td>{:.3f}</td><td>{:.3f}</td><td>{:.4f}</td><td>{:.3f}</td><td>{:.4f}</td>"
                             "<td>{:.3f}</td><td>{:.3f}</td><td>{:.1f}</td></tr>",
                             r.label, r.metrics.mve * 1e3, r.metrics.mean_ve * 1e3, r.metrics.fdd * 1e3,

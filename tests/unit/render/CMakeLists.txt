@@ -8,3 +8,9 @@ splatcast_add_test(NAME render_avatar_test
 splatcast_add_test(NAME render_sequence_test
   SOURCES sequence_metrics_test.cpp
   DEPS splatcast::render splatcast::image splatcast::scene)
+# `splatcast eval --avatar / --drive` through the CLI (ISI / ITF in the tables).
+splatcast_add_test(NAME render_eval_cli_test
+  SOURCES eval_cli_test.cpp
+  DEPS splatcast::core
+  LABELS integration)
+add_dependencies(render_eval_cli_test splatcast)
