@@ -344,6 +344,43 @@ std::string RecordingHeader() {
   return h;
 }
 
+namespace {
+
+Result<arkit::BlendshapeFrame> ParseRecordingRow(const Line& line,
+                                               const std::vector<std::string_view>& header,
+                                               const std::vector<int>& columns,
+                                               const std::string& source) {
+  SPLATCAST_ASSIGN_OR_RETURN(auto fields, SplitRow(line.text, header.size(), source, line.number));
+  arkit::BlendshapeFrame f;
+  bool head_rot = false, head_t = false, eyes = false;
+  for (size_t c = 0; c < fields.size(); ++c) {
+    const int kind = columns[c];
+    if (kind < 0 && fields[c].empty()) continue;  // absent pose group
+    SPLATCAST_ASSIGN_OR_RETURN(double v, ParseNumber(fields[c], source, line.number, c, header[c]));
+    if (kind >= 0) {
+      f.weights[kind] = ClampWeight(v);
+      continue;
+    }
+    const int p = -1 - kind;
+    switch (p) {
+      case 0: f.timestamp_s = v; break;
+      case 1: f.receive_time_us = int64_t(v); break;
+      case 2: f.sequence = uint64_t(std::max(0.0, v)); break;
+      case 3: case 4: case 5: f.head_rotation[p - 3] = float(v); head_rot = true; break;
+      case 6: case 7: case 8: f.head_translation[p - 6] = float(v); head_t = true; break;
+      case 9: case 10: f.left_eye[p - 9] = float(v); eyes = true; break;
+      case 11: case 12: f.right_eye[p - 11] = float(v); eyes = true; break;
+      default: break;
+    }
+  }
+  f.has_head_rotation = head_rot;
+  f.has_head_translation = head_t;
+  f.has_eyes = eyes;
+  return f;
+}
+
+}  // namespace
+
 Result<Frames> ParseRecordingCsv(std::string_view text, const std::string& source) {
   auto lines = SplitLines(text);
   size_t first = 0;
@@ -370,40 +407,24 @@ Result<Frames> ParseRecordingCsv(std::string_view text, const std::string& sourc
   }
   SPLATCAST_RETURN_IF_ERROR(RequireMappedColumns(blend_columns, source, header_line.number));
   Frames frames;
+  // A last row without its newline is a write cut short (a crash, a full disk): dropped if it
+  // does not parse, so a killed recording keeps every complete row.
+  const bool unterminated = !text.ends_with('\n');
   for (size_t l = first + 1; l < lines.size(); ++l) {
     const Line& line = lines[l];
     if (IsBlank(line.text)) continue;
-    SPLATCAST_ASSIGN_OR_RETURN(auto fields, SplitRow(line.text, header.size(), source, line.number));
-    arkit::BlendshapeFrame f;
-    bool head_rot = false, head_t = false, eyes = false;
-    for (size_t c = 0; c < fields.size(); ++c) {
-      const int kind = columns[c];
-      if (kind < 0 && fields[c].empty()) continue;  // absent pose group
-      SPLATCAST_ASSIGN_OR_RETURN(double v, ParseNumber(fields[c], source, line.number, c, header[c]));
-      if (kind >= 0) {
-        f.weights[kind] = ClampWeight(v);
-        continue;
-      }
-      const int p = -1 - kind;
-      switch (p) {
-        case 0: f.timestamp_s = v; break;
-        case 1: f.receive_time_us = int64_t(v); break;
-        case 2: f.sequence = uint64_t(std::max(0.0, v)); break;
-        case 3: case 4: case 5: f.head_rotation[p - 3] = float(v); head_rot = true; break;
-        case 6: case 7: case 8: f.head_translation[p - 6] = float(v); head_t = true; break;
-        case 9: case 10: f.left_eye[p - 9] = float(v); eyes = true; break;
-        case 11: case 12: f.right_eye[p - 11] = float(v); eyes = true; break;
-        default: break;
-      }
+    const bool torn_tail = unterminated && l + 1 == lines.size();
+    auto row = ParseRecordingRow(line, header, columns, source);
+    if (!row) {
+      if (torn_tail && !frames.empty()) break;
+      return Unexpected(row.error());
     }
-    f.has_head_rotation = head_rot;
-    f.has_head_translation = head_t;
-    f.has_eyes = eyes;
-    frames.push_back(f);
+    frames.push_back(*row);
   }
   if (frames.empty()) return ParseError(source, header_line.number, "no data rows after the header");
   return frames;
 }
+
 
 Result<SequenceFormat> DetectFormat(std::string_view text, const std::string& source) {
   for (const Line& line : SplitLines(text)) {
@@ -454,7 +475,20 @@ void RecordingWriter::FileCloser::operator()(std::FILE* f) const {
 RecordingWriter::RecordingWriter(std::filesystem::path path, std::FILE* file, Options options)
     : path_(std::move(path)), file_(file), options_(options) {}
 
-RecordingWriter::~RecordingWriter() = default;
+RecordingWriter::~RecordingWriter() { (void)Flush(); }  // as fclose would have flushed stdio
+
+RecordingWriter& RecordingWriter::operator=(RecordingWriter&& other) noexcept {
+  if (this != &other) {
+    (void)Flush();
+    path_ = std::move(other.path_);
+    file_ = std::move(other.file_);
+    options_ = other.options_;
+    frames_written_ = other.frames_written_;
+    since_flush_ = other.since_flush_;
+    pending_ = std::move(other.pending_);
+  }
+  return *this;
+}
 
 Result<RecordingWriter> RecordingWriter::Open(const std::filesystem::path& path, Options options) {
   if (options.flush_every_frames < 1) {
@@ -467,6 +501,8 @@ Result<RecordingWriter> RecordingWriter::Open(const std::filesystem::path& path,
     return MakeError(ErrorCode::kIo, fmt::format("{}: cannot open for writing: {}", path.string(),
                                                  std::strerror(errno)));
   }
+  // Unbuffered: every Flush is one write() of whole rows (see pending_).
+  std::setvbuf(f, nullptr, _IONBF, 0);
   RecordingWriter writer(path, f, options);
   const std::string header = RecordingHeader() + "\n";
   if (std::fputs(header.c_str(), f) < 0 || std::fflush(f) != 0) {
@@ -503,11 +539,7 @@ Status RecordingWriter::Append(const arkit::BlendshapeFrame& f) {
   }
   for (int i = 0; i < arkit::kNumBlendshapes; ++i) fmt::format_to(out, ",{:.7g}", f.weights[i]);
   row.push_back('\n');
-  if (std::fwrite(row.data(), 1, row.size(), file_.get()) != row.size()) {
-    return MakeError(ErrorCode::kIo, fmt::format("{}: write failed at frame {}: {}",
-                                                 path_.string(), frames_written_,
-                                                 std::strerror(errno)));
-  }
+  pending_.append(row.data(), row.size());
   ++frames_written_;
   if (++since_flush_ >= options_.flush_every_frames) return Flush();
   return Ok();
@@ -516,6 +548,16 @@ Status RecordingWriter::Append(const arkit::BlendshapeFrame& f) {
 Status RecordingWriter::Flush() {
   if (!file_) return Ok();
   since_flush_ = 0;
+  if (!pending_.empty()) {
+    const size_t size = pending_.size();
+    const size_t written = std::fwrite(pending_.data(), 1, size, file_.get());
+    pending_.clear();
+    if (written != size) {
+      return MakeError(ErrorCode::kIo, fmt::format("{}: write failed at frame {}: {}",
+                                                   path_.string(), frames_written_,
+                                                   std::strerror(errno)));
+    }
+  }
   if (std::fflush(file_.get()) != 0) {
     return MakeError(ErrorCode::kIo, fmt::format("{}: flush failed: {}", path_.string(),
                                                  std::strerror(errno)));

@@ -232,6 +232,62 @@ TEST(RecordingCsvTest, BufferedUntilFlush) {
   EXPECT_FALSE(RecordingWriter::Open("/nonexistent/dir/rec.csv").has_value());
 }
 
+// A crash (SIGKILL) can stop the writer at any point. Between flushes the file on disk must
+// hold whole rows only: 40 rows are far more than one stdio buffer (4 KB), which used to be
+// written out mid-row on its own and leave a torn last line (found by scripts/load/faults.py
+// kill).
+TEST(RecordingCsvTest, OnlyWholeRowsReachTheDiskBetweenFlushes) {
+  auto path = test::ScratchDir() / "rec.csv";
+  auto writer = RecordingWriter::Open(path, {.flush_every_frames = 1000});
+  ASSERT_TRUE(writer.has_value());
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_TRUE(writer->Append(MakeFrame(i)).has_value());
+    auto on_disk = core::ReadFileText(path);
+    ASSERT_TRUE(on_disk.has_value());
+    ASSERT_FALSE(on_disk->empty());
+    ASSERT_EQ(on_disk->back(), '\n') << "torn row on disk after frame " << i;
+  }
+  ASSERT_TRUE(writer->Flush().has_value());
+  auto frames = ReadSequence(path);
+  ASSERT_TRUE(frames.has_value()) << frames.error().ToString();
+  EXPECT_EQ(frames->size(), 40u);
+}
+
+// And a file cut at any byte (a torn write from an older writer, a full disk) still gives every
+// complete row: an unterminated last row that does not parse is dropped, not a reason to
+// reject the whole recording.
+TEST(RecordingCsvTest, CutAtAnyByteKeepsTheCompleteRows) {
+  auto path = test::ScratchDir() / "rec.csv";
+  {
+    auto writer = RecordingWriter::Open(path, {.flush_every_frames = 1});
+    ASSERT_TRUE(writer.has_value());
+    for (int i = 0; i < 4; ++i) ASSERT_TRUE(writer->Append(MakeFrame(i)).has_value());
+    ASSERT_TRUE(writer->Close().has_value());
+  }
+  auto text = core::ReadFileText(path);
+  ASSERT_TRUE(text.has_value());
+  const size_t header_end = text->find('\n') + 1;
+  for (size_t cut = header_end; cut <= text->size(); ++cut) {
+    const std::string_view part(text->data(), cut);
+    size_t complete = 0;
+    for (size_t i = header_end; i < cut; ++i) complete += (*text)[i] == '\n';
+    auto frames = ParseRecordingCsv(part, "cut.csv");
+    if (complete == 0 && (cut == header_end || (*text)[cut - 1] != '\n')) {
+      // Nothing complete yet, unless the one unterminated row happens to parse whole.
+      if (!frames.has_value()) continue;
+    }
+    ASSERT_TRUE(frames.has_value()) << "cut at " << cut << ": " << frames.error().ToString();
+    ASSERT_GE(frames->size(), complete) << "cut at " << cut;
+    ASSERT_LE(frames->size(), complete + 1) << "cut at " << cut;
+    for (size_t k = 0; k < complete; ++k) {
+      EXPECT_EQ((*frames)[k].sequence, MakeFrame(int(k)).sequence);
+    }
+  }
+  // A malformed row that is terminated is still an error naming the line.
+  auto bad = ParseRecordingCsv(RecordingHeader() + "\n1,2,3\n", "r.csv");
+  EXPECT_FALSE(bad.has_value());
+}
+
 TEST(RecordingCsvTest, BadRows) {
   const std::string h = RecordingHeader();
   auto r = ParseRecordingCsv(h + "\n1,2,3\n", "r.csv");

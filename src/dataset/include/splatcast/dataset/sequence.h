@@ -67,7 +67,7 @@ class RecordingWriter {
     return Open(path, Options{});
   }
   RecordingWriter(RecordingWriter&&) noexcept = default;
-  RecordingWriter& operator=(RecordingWriter&&) noexcept = default;
+  RecordingWriter& operator=(RecordingWriter&& other) noexcept;  // flushes this one first
   ~RecordingWriter();
 
   Status Append(const arkit::BlendshapeFrame& frame);
@@ -87,6 +87,9 @@ class RecordingWriter {
   Options options_;
   int64_t frames_written_ = 0;
   int since_flush_ = 0;
+  // Rows since the last flush. They reach the file only whole, in one write at Flush, so a
+  // crash leaves no torn row behind (stdio would write out a full buffer mid-row).
+  std::string pending_;
 };
 
 // The header line the writer emits (without newline); exposed for tests and docs.
