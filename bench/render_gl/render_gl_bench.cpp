@@ -5,7 +5,7 @@
 //   backend gl_bound  : posed vertices uploaded, binding + rendering on the GPU (SetAvatar /
 //                       RenderAvatar): what the daemon should use with GL
 // The reported time (manual time) is the render call; counters: fps (renders per second),
-// frame_ms (pose + render), stage times (GPU timestamps for GL), visible, pairs.
+// frame_ms (FLAME [+ CPU binding] + render), stage times (GPU timestamps for GL), visible, pairs.
 // SPLATCAST_GL_PLATFORM (auto | egl-device | egl-surfaceless | osmesa) picks the GL context.
 #include <chrono>
 #include <cmath>
@@ -115,9 +115,10 @@ void BM_DemoAvatar(benchmark::State& state) {
     orbit.yaw_degrees = 20.0f * std::sin(0.05f * float(i));
     const scene::Camera cam = orbit.ToCamera();
     const auto t0 = Clock::now();
-    // The bound GL path needs the posed vertices only; SetFrame also binds on the CPU, which
-    // is counted in frame_ms for every backend alike.
-    if (!anim->SetFrame(expr, pose, translation, &pool)) {
+    // The bound GL path needs the posed vertices only (PoseMesh); the others bind on the CPU.
+    const Status posed = backend == kGlBound ? anim->PoseMesh(expr, pose, translation)
+                                             : anim->SetFrame(expr, pose, translation, &pool);
+    if (!posed) {
       state.SkipWithError("pose failed");
       break;
     }

@@ -51,6 +51,16 @@ Status AnimatedAvatar::SetFrame(std::span<const float> expr, std::span<const flo
   return Ok();
 }
 
+Status AnimatedAvatar::PoseMesh(std::span<const float> expr, std::span<const float> pose,
+                                std::span<const float> translation) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (expr.size() > size_t(model_->NumExpr())) expr = expr.first(size_t(model_->NumExpr()));
+  SPLATCAST_RETURN_IF_ERROR(poser_.Pose(expr, pose, translation, vertices_));
+  flame_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  binding_ms_ = 0;
+  return Ok();
+}
+
 Status AnimatedAvatar::SetFrame(const FlameSequence& s, int t, scene::ThreadPool* pool) {
   if (t < 0 || t >= s.frames)
     return Unexpected(ErrorCode::kInvalidArgument,

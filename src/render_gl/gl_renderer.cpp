@@ -134,7 +134,8 @@ class GlRenderer::Impl {
 };
 
 GlRenderer::Impl::~Impl() {
-  if (!ctx_->MakeCurrent()) return;  // current on another thread: the driver frees on destroy
+  // Current on another thread (stay_current misuse): leave the objects to the context's end.
+  if (!ctx_->MakeCurrent()) return;
   if (fence_) gl_.DeleteSync(fence_);
   if (mapped_) gl_.UnmapNamedBuffer(readback_.id);
   for (Buffer* b : {&geom_, &attr_, &av_local_, &av_attr_, &av_binding_, &av_faces_, &av_verts_,
@@ -148,6 +149,7 @@ GlRenderer::Impl::~Impl() {
                      &scan_single_, &scan_compact_, &scan_emit_, &radix_hist_, &radix_scatter_,
                      &ranges_, &raster_})
     if (p->id) gl_.DeleteProgram(p->id);
+  ctx_->Release();
 }
 
 Result<Program> GlRenderer::Impl::Build(const std::string& name, const std::string& defines,
@@ -674,34 +676,57 @@ Status GlRenderer::Impl::Collect(render::RenderStats* stats) {
   return Ok();
 }
 
+namespace {
+// Releases the context at the end of a call unless the renderer stays current.
+class CallScope {
+ public:
+  CallScope(GlContext& ctx, bool stay_current) : ctx_(ctx), stay_(stay_current) {}
+  ~CallScope() {
+    if (!stay_) ctx_.Release();
+  }
+  CallScope(const CallScope&) = delete;
+  CallScope& operator=(const CallScope&) = delete;
+
+ private:
+  GlContext& ctx_;
+  bool stay_;
+};
+}  // namespace
+
 GlRenderer::GlRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {
   name_ = "gl-" + impl_->context().platform() + " (" + impl_->context().renderer() + ")";
 }
+// Impl's destructor makes the context current to free the GL objects, then it is destroyed.
 GlRenderer::~GlRenderer() = default;
 
 Result<std::unique_ptr<GlRenderer>> GlRenderer::Create(const GlRendererOptions& options) {
   SPLATCAST_ASSIGN_OR_RETURN(auto ctx, CreateContext({.platform = options.platform, .device = options.device}));
   auto impl = std::make_unique<Impl>(std::move(ctx));
   SPLATCAST_RETURN_IF_ERROR(impl->Init());
-  impl->context().Release();  // the first Render makes it current on the rendering thread
+  impl->context().Release();  // the first call makes it current on the rendering thread
   SPLATCAST_LOG_INFO("render_gl", "GL renderer on {}", impl->context().description());
-  return std::unique_ptr<GlRenderer>(new GlRenderer(std::move(impl)));
+  std::unique_ptr<GlRenderer> r(new GlRenderer(std::move(impl)));
+  r->stay_current_ = options.stay_current;
+  return r;
 }
 
 Status GlRenderer::Render(const scene::GaussianCloud& cloud, const scene::Camera& camera,
                           const render::RenderOptions& options, const render::RenderTarget& target) {
+  CallScope scope(impl_->context(), stay_current_);
   SPLATCAST_RETURN_IF_ERROR(impl_->SubmitCloud(cloud, camera, options, target));
   return impl_->Collect(&stats_);
 }
 
 Status GlRenderer::SetAvatar(const avatar::Avatar& avatar, std::span<const int32_t> faces,
                              int num_vertices) {
+  CallScope scope(impl_->context(), stay_current_);
   return impl_->SetAvatar(avatar, faces, num_vertices);
 }
 
 Status GlRenderer::RenderAvatar(std::span<const float> vertices, const scene::Camera& camera,
                                 const render::RenderOptions& options,
                                 const render::RenderTarget& target) {
+  CallScope scope(impl_->context(), stay_current_);
   SPLATCAST_RETURN_IF_ERROR(impl_->SubmitAvatar(vertices, camera, options, target));
   return impl_->Collect(&stats_);
 }
@@ -709,14 +734,19 @@ Status GlRenderer::RenderAvatar(std::span<const float> vertices, const scene::Ca
 Status GlRenderer::SubmitCloud(const scene::GaussianCloud& cloud, const scene::Camera& camera,
                                const render::RenderOptions& options,
                                const render::RenderTarget& target) {
+  CallScope scope(impl_->context(), stay_current_);
   return impl_->SubmitCloud(cloud, camera, options, target);
 }
 Status GlRenderer::SubmitAvatar(std::span<const float> vertices, const scene::Camera& camera,
                                 const render::RenderOptions& options,
                                 const render::RenderTarget& target) {
+  CallScope scope(impl_->context(), stay_current_);
   return impl_->SubmitAvatar(vertices, camera, options, target);
 }
-Status GlRenderer::Collect() { return impl_->Collect(&stats_); }
+Status GlRenderer::Collect() {
+  CallScope scope(impl_->context(), stay_current_);
+  return impl_->Collect(&stats_);
+}
 
 const std::string& GlRenderer::platform() const { return impl_->context().platform(); }
 const std::string& GlRenderer::description() const { return impl_->context().description(); }

@@ -117,6 +117,13 @@ struct Session {
     return o.ToCamera();
   }
 
+  // FLAME, then the binding on the CPU, or only FLAME when GL binds on the GPU.
+  Status Apply(std::span<const float> expr, std::span<const float> pose,
+               std::span<const float> translation) {
+    if (gl) return animated->PoseMesh(expr, pose, translation);
+    return animated->SetFrame(expr, pose, translation, pool.get());
+  }
+
   Status Pose(int t) {
     if (!animated) return Ok();
     if (direct) {
@@ -137,16 +144,15 @@ struct Session {
       }
       for (int k = 0; k < 3; ++k) pose[size_t(6 + k)] = jaw[k];
       const std::array<float, 3> translation{};
-      return animated->SetFrame(std::span<const float>(expr.data(), size_t(expr.size())), pose,
-                                translation, pool.get());
+      return Apply(std::span<const float>(expr.data(), size_t(expr.size())), pose, translation);
     }
     if (frame_mapper) {
       mapper::FlameFrame f;
       frame_mapper->Map(arkit_frames[size_t(t)], f);
       const auto pose = f.FullPose();
-      return animated->SetFrame(f.Expr(), pose, f.translation, pool.get());
+      return Apply(f.Expr(), pose, f.translation);
     }
-    return animated->SetFrame(sequence, t, pool.get());
+    return Apply(sequence.Expr(t), sequence.Pose(t), sequence.Translation(t));
   }
 };
 

@@ -3,6 +3,7 @@
 // Gaussians, every context platform, both output kinds, the async path and bad input.
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -215,6 +216,22 @@ TEST(GlRenderer, BadInputFailsWithAClearError) {
   auto unknown = GlRenderer::Create({.platform = "vulkan"});
   ASSERT_FALSE(unknown.has_value());
   EXPECT_EQ(unknown.error().code, ErrorCode::kInvalidArgument);
+}
+
+TEST(GlRenderer, CreatedOnOneThreadRenderedOnAnother) {
+  SPLATCAST_REQUIRE_GL(shared);
+  auto r = GlRenderer::Create();
+  ASSERT_TRUE(r.has_value()) << r.error().ToString();
+  const auto cloud = RandomScene(12, 300, 0);
+  const scene::Camera cam = OffAxisCamera(32, 32);
+  render::FrameBuffer here, there;
+  ASSERT_TRUE((*r)->Render(cloud, cam, Options(), {.frame = &here}).has_value());
+  Status st;
+  std::thread worker([&] { st = (*r)->Render(cloud, cam, Options(), {.frame = &there}); });
+  worker.join();
+  ASSERT_TRUE(st.has_value()) << st.error().ToString();
+  EXPECT_EQ(here.color, there.color);
+  r->reset();  // destroyed on the first thread again
 }
 
 TEST(BackendSelection, NamesAndFallback) {

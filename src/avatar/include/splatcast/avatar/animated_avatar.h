@@ -21,6 +21,10 @@ class AnimatedAvatar {
   // One frame: expr (<= model expression count), pose (15), translation (3).
   Status SetFrame(std::span<const float> expr, std::span<const float> pose,
                   std::span<const float> translation, scene::ThreadPool* pool = nullptr);
+  // FLAME only: updates vertices() but not cloud(), for renderers that bind on the GPU
+  // (render_gl::GlRenderer::RenderAvatar). last_binding_ms() is 0 after it.
+  Status PoseMesh(std::span<const float> expr, std::span<const float> pose,
+                  std::span<const float> translation);
   // Row t of a sequence (kInvalidArgument when out of range).
   Status SetFrame(const FlameSequence& sequence, int t, scene::ThreadPool* pool = nullptr);
 

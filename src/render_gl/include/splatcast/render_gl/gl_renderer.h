@@ -4,9 +4,11 @@
 // in a headless context (EGL device, EGL surfaceless, or OSMesa). Same images as
 // render::CreateCpuRenderer up to float rounding (PSNR >= 45 dB, checked in tests).
 //
-// Threading: one object per rendering thread. It may be created on any thread; each call makes
-// its context current on the calling thread and leaves it current there, so a second thread can
-// use the renderer only after ReleaseContext() on the first.
+// Threading: not thread-safe; one thread at a time. By default every call makes the context
+// current on the calling thread and releases it before returning, so the renderer can be
+// created on one thread, fed on another and destroyed on a third. With stay_current the
+// context stays current on the last calling thread between calls (saves two eglMakeCurrent per
+// frame); then only that thread may use or destroy it, or it calls ReleaseContext() first.
 #pragma once
 
 #include <cstdint>
@@ -25,6 +27,7 @@ struct GlRendererOptions {
   // "auto" (egl-device, then egl-surfaceless, then osmesa), or one of them.
   std::string platform = "auto";
   int device = -1;  // egl-device index (eglQueryDevicesEXT order); -1 = hardware devices first
+  bool stay_current = false;  // see the threading note above
 };
 
 class GlRenderer : public render::Renderer {
@@ -53,9 +56,9 @@ class GlRenderer : public render::Renderer {
 
   // Asynchronous form of the two calls above: Submit* queues the frame on the GPU (uploads,
   // dispatches and the copy into the persistently mapped read-back buffer, then a fence) and
-  // returns at once; Collect waits for the fence and writes the target. One frame in flight;
-  // Submit while one is pending collects it first into nowhere. The CPU can pose the next frame
-  // or encode the previous one in between.
+  // returns at once; Collect waits for the fence and writes the target (which must stay alive
+  // until then). One frame in flight: a Submit while one is pending first collects that one.
+  // The CPU can pose the next frame or encode the previous one in between.
   Status SubmitCloud(const scene::GaussianCloud& cloud, const scene::Camera& camera,
                      const render::RenderOptions& options, const render::RenderTarget& target);
   Status SubmitAvatar(std::span<const float> vertices, const scene::Camera& camera,
@@ -65,7 +68,7 @@ class GlRenderer : public render::Renderer {
   // "egl-device", "egl-surfaceless" or "osmesa", and the driver's version/renderer strings.
   const std::string& platform() const;
   const std::string& description() const;
-  // Lets another thread make the context current (see the threading note above).
+  // Releases the context from the calling thread (only needed with stay_current).
   void ReleaseContext();
 
   class Impl;
@@ -74,6 +77,7 @@ class GlRenderer : public render::Renderer {
   explicit GlRenderer(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   std::string name_;
+  bool stay_current_ = false;
   render::RenderStats stats_;
 };
 
