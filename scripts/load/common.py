@@ -164,7 +164,7 @@ class Sampler(threading.Thread):
         super().__init__(daemon=True)
         self.pid, self.interval, self.csv_path, self.extra = pid, interval, csv_path, extra
         self.samples = []  # (t, cpu_percent, rss_mb, extra...)
-        self._stop = threading.Event()
+        self._halt = threading.Event()
         self.hz = os.sysconf("SC_CLK_TCK")
 
     def _read(self):
@@ -187,7 +187,7 @@ class Sampler(threading.Thread):
         last_t = time.time()
         out = open(self.csv_path, "w") if self.csv_path else None
         header = False
-        while not self._stop.wait(self.interval):
+        while not self._halt.wait(self.interval):
             try:
                 ticks, rss = self._read()
             except OSError:
@@ -208,7 +208,7 @@ class Sampler(threading.Thread):
             out.close()
 
     def stop(self):
-        self._stop.set()
+        self._halt.set()
         self.join(5)
 
     def summary(self):
