@@ -227,17 +227,20 @@ __attribute__((target("avx2,fma"))) int64_t BlendTileAvx2(const Splat* splats,
 // ---------------------------------------------------------------------------------------------
 // AVX-512: one 16-pixel tile row per vector, with that row's running state in registers.
 // Round by round (kBlendChunk splats of the tile's front-to-back list), phase 1 finds for each
-// splat the rows whose chord of the alpha >= 1/255 ellipse (see RowSpan) meets the tile and
-// appends a 32-byte record per row to that row's list: (u, -A/2, -B dy, -C dy^2 / 2, o, r, g, b).
-// Phase 2 walks each row's records in list order with T, C in registers: the same per-pixel
+// splat the rows whose chord of the alpha >= 1/255 ellipse (see RowSpan) meets the tile, and
+// keeps the splat's head (u, -A/2, o, colour) and per-row terms -B dy, -C dy^2 / 2; a 64 x 16 bit
+// transpose turns the row masks into, per row, the round's splats that meet it (in list order).
+// Phase 2 walks each row's splats front to back with T, C in registers: the same per-pixel
 // tests in the same order as the reference, so skipping rows only drops pairs with alpha < 1/255.
 // A stopped lane leaves the live mask and keeps its T (= t_final); a row ends when no lane lives.
-#define SPLATCAST_TARGET_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma,bmi")))
+#define SPLATCAST_TARGET_AVX512 \
+  __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,avx512vbmi,fma,bmi")))
 
 bool HasAvx512() {
   __builtin_cpu_init();
   return HasAvx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl");
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512vbmi");
 }
 
 // exp(x) for x <= 0 as 2^n 2^f, n = round(x log2 e), |f| <= 1/2, 2^f by a degree-5 fit
@@ -275,16 +278,16 @@ SPLATCAST_TARGET_AVX512 static inline void StoreRow(const RowState& st, int r, T
   _mm512_store_ps(s->b + 16 * r, st.cb);
 }
 
-// One record (one splat on one row): the reference's per-pixel tests for 16 pixels at once.
+// One splat on one row: the reference's per-pixel tests for 16 pixels at once. `g` holds
+// (u, -A/2, -, -, o, r, g, b) (the head of a Splat), q = -B dy and c = -C dy^2 / 2 of the row.
 SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendRecord(
-    const float* rec, __m512 px, RowState* st) {
+    const float* g, const float* q, const float* c, __m512 px, RowState* st) {
   const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
-  const __m512 dx = _mm512_sub_ps(_mm512_set1_ps(rec[0]), px);
+  const __m512 dx = _mm512_sub_ps(_mm512_set1_ps(g[0]), px);
   const __m512 power = _mm512_fmadd_ps(
-      _mm512_fmadd_ps(_mm512_set1_ps(rec[1]), dx, _mm512_set1_ps(rec[2])), dx,
-      _mm512_set1_ps(rec[3]));
+      _mm512_fmadd_ps(_mm512_set1_ps(g[1]), dx, _mm512_set1_ps(*q)), dx, _mm512_set1_ps(*c));
   const __m512 alpha = _mm512_min_ps(_mm512_set1_ps(kAlphaMax),
-                                     _mm512_mul_ps(_mm512_set1_ps(rec[4]), Exp16(power)));
+                                     _mm512_mul_ps(_mm512_set1_ps(g[4]), Exp16(power)));
   // valid does not depend on the running state, so only T and the live mask carry over.
   __mmask16 valid = _mm512_cmp_ps_mask(power, zero, _CMP_LE_OQ);
   valid = _mm512_mask_cmp_ps_mask(valid, alpha, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
@@ -293,9 +296,9 @@ SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendR
   const __mmask16 vl = valid & st->live;
   const __mmask16 blend = vl & ge;
   const __m512 wgt = _mm512_mul_ps(alpha, st->t);
-  st->cr = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[5]), wgt, st->cr, blend);
-  st->cg = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[6]), wgt, st->cg, blend);
-  st->cb = _mm512_mask3_fmadd_ps(_mm512_set1_ps(rec[7]), wgt, st->cb, blend);
+  st->cr = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[5]), wgt, st->cr, blend);
+  st->cg = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[6]), wgt, st->cg, blend);
+  st->cb = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[7]), wgt, st->cb, blend);
   st->t = _mm512_mask_mov_ps(st->t, blend, next);
   st->live = __mmask16(st->live & ~(vl & ~ge));  // lanes that stopped leave
 }
@@ -303,6 +306,7 @@ SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendR
 SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint32_t* order,
                                                  int count, int ox, int oy, int w, int h,
                                                  TileState* s) {
+  static_assert(kBlendChunk == 64, "row lists are 64-bit masks over a round's splats");
   const __m512 lane = _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m512 px = _mm512_add_ps(_mm512_set1_ps(float(ox)), lane);  // pixel x of each lane
   const __m512 py = _mm512_add_ps(_mm512_set1_ps(float(oy)), lane);  // pixel y of each row
@@ -318,25 +322,28 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
     _mm512_store_ps(s->g + 16 * r, zero);
     _mm512_store_ps(s->b + 16 * r, zero);
   }
-  alignas(64) float qs[16], cs[16];
-  int nrec[16];
+  // Per round: splat j's head (8 floats), its per-row q and c (16 each), and which rows it meets.
+  float (*head)[8] = s->head;
+  float (*qs)[16] = s->q;
+  float (*cs)[16] = s->c;
+  alignas(64) uint16_t row_mask[kBlendChunk];
   int64_t records = 0;
   for (int base = 0; base < count && rows_live != 0; base += kBlendChunk) {
     const int end = count - base < kBlendChunk ? count : base + kBlendChunk;
-    for (int r = 0; r < 16; ++r) nrec[r] = 0;
     // Phase 1: rows of each splat that can reach alpha >= 1/255.
     for (int n = base; n < end; ++n) {
       if (n + kPrefetch < count) Prefetch(splats + order[n + kPrefetch]);
+      const int j = n - base;
+      row_mask[j] = 0;
       const Splat& g = splats[order[n]];
       const int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < 16 ? g.y1 - oy : 16;
       if (ys >= ye) continue;
-      uint32_t rows = ((ye >= 16 ? 0xffffu : (1u << ye) - 1u) & ~((1u << ys) - 1u)) & rows_live;
+      const uint32_t rows =
+          ((ye >= 16 ? 0xffffu : (1u << ye) - 1u) & ~((1u << ys) - 1u)) & rows_live;
       if (rows == 0) continue;
       const __m512 dy = _mm512_sub_ps(_mm512_set1_ps(g.v), py);
       const __m512 bdy = _mm512_mul_ps(_mm512_set1_ps(g.con_b), dy);
       const __m512 cdy = _mm512_mul_ps(_mm512_set1_ps(g.con_c), dy);
-      _mm512_store_ps(qs, _mm512_sub_ps(zero, bdy));
-      _mm512_store_ps(cs, _mm512_mul_ps(_mm512_set1_ps(-0.5f), _mm512_mul_ps(cdy, dy)));
       const float a = g.con_a();
       const __m512 cdd = _mm512_fmsub_ps(cdy, dy, _mm512_set1_ps(g.level));
       const __m512 disc = _mm512_fmsub_ps(bdy, bdy, _mm512_mul_ps(_mm512_set1_ps(a), cdd));
@@ -346,61 +353,60 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
       // Tile-local columns [lo, hi] (widened by a pixel) where the row meets the ellipse.
       const __m512 lo = _mm512_sub_ps(_mm512_fnmadd_ps(_mm512_sub_ps(root, bdy), inv_a, ul), one);
       const __m512 hi = _mm512_add_ps(_mm512_fmadd_ps(_mm512_add_ps(root, bdy), inv_a, ul), one);
-      __mmask16 m = _mm512_cmp_ps_mask(disc, zero, _CMP_GE_OQ);
+      __mmask16 m = _mm512_mask_cmp_ps_mask(__mmask16(rows), disc, zero, _CMP_GE_OQ);
       m = _mm512_mask_cmp_ps_mask(m, lo, width, _CMP_LT_OQ);
       m = _mm512_mask_cmp_ps_mask(m, hi, zero, _CMP_GE_OQ);
-      rows &= uint32_t(m);
-      if (rows == 0) continue;
-      const __m256 record = _mm256_loadu_ps(&g.u);  // u, pa, (b, c replaced below), o, r, g, b
-      do {
-        const int r = __builtin_ctz(rows);
-        rows &= rows - 1;
-        float* rec = s->rec[r][nrec[r]++];
-        _mm256_store_ps(rec, record);
-        rec[2] = qs[r];
-        rec[3] = cs[r];
-      } while (rows != 0);
+      row_mask[j] = uint16_t(m);
+      _mm256_store_ps(head[j], _mm256_loadu_ps(&g.u));
+      _mm512_store_ps(qs[j], _mm512_sub_ps(zero, bdy));
+      _mm512_store_ps(cs[j], _mm512_mul_ps(_mm512_set1_ps(-0.5f), _mm512_mul_ps(cdy, dy)));
     }
-    // Phase 2: blend each row's records front to back, two rows at a time so that the two
+    // Transpose: bit j of splats[r] says splat j of the round meets row r.
+    const int used = end - base;
+    for (int j = used; j < kBlendChunk; ++j) row_mask[j] = 0;
+    const __m512i m_lo = _mm512_load_si512(row_mask), m_hi = _mm512_load_si512(row_mask + 32);
+    uint64_t splats_of[16];
+    for (int r = 0; r < 16; ++r) {
+      const __m512i bit = _mm512_set1_epi16(short(1 << r));
+      splats_of[r] = uint64_t(_mm512_test_epi16_mask(m_lo, bit)) |
+                     (uint64_t(_mm512_test_epi16_mask(m_hi, bit)) << 32);
+    }
+    // Phase 2: blend each row's splats front to back, two rows at a time so that the two
     // dependency chains (T -> next -> T) overlap.
     int rows[16], nrows = 0;
     for (uint32_t todo = rows_live; todo != 0; todo &= todo - 1) {
       const int r = __builtin_ctz(todo);
-      if (nrec[r] > 0) rows[nrows++] = r;
+      if (splats_of[r] != 0) rows[nrows++] = r;
     }
-    for (int j = 0; j < nrows; j += 2) {
-      const int ra = rows[j], rb = j + 1 < nrows ? rows[j + 1] : -1;
+    for (int k = 0; k < nrows; k += 2) {
+      const int ra = rows[k], rb = k + 1 < nrows ? rows[k + 1] : -1;
       RowState a = LoadRow(s, ra, live[ra]);
-      const float* rec_a = s->rec[ra][0];
-      // A row whose last lane stops ends its list there (n = k).
-      int ka = 0, kb = 0, na = nrec[ra], nb = rb >= 0 ? nrec[rb] : 0;
+      uint64_t ba = splats_of[ra];
       if (rb >= 0) {
         RowState b = LoadRow(s, rb, live[rb]);
-        const float* rec_b = s->rec[rb][0];
-        while (ka < na && kb < nb) {
-          BlendRecord(rec_a + 8 * ka, px, &a);
-          BlendRecord(rec_b + 8 * kb, px, &b);
-          ++ka;
-          if (!a.live) na = ka;
-          ++kb;
-          if (!b.live) nb = kb;
+        uint64_t bb = splats_of[rb];
+        while (ba != 0 && bb != 0) {
+          const int ja = __builtin_ctzll(ba), jb = __builtin_ctzll(bb);
+          BlendRecord(head[ja], &qs[ja][ra], &cs[ja][ra], px, &a);
+          BlendRecord(head[jb], &qs[jb][rb], &cs[jb][rb], px, &b);
+          records += 2;
+          ba = a.live ? ba & (ba - 1) : 0;  // a row whose last lane stopped is done
+          bb = b.live ? bb & (bb - 1) : 0;
         }
-        while (kb < nb) {
-          BlendRecord(rec_b + 8 * kb, px, &b);
-          ++kb;
-          if (!b.live) nb = kb;
+        for (; bb != 0; ++records) {
+          const int jb = __builtin_ctzll(bb);
+          BlendRecord(head[jb], &qs[jb][rb], &cs[jb][rb], px, &b);
+          bb = b.live ? bb & (bb - 1) : 0;
         }
-        records += nb;
         StoreRow(b, rb, s);
         live[rb] = b.live;
         if (b.live == 0) rows_live &= ~(1u << rb);
       }
-      while (ka < na) {
-        BlendRecord(rec_a + 8 * ka, px, &a);
-        ++ka;
-        if (!a.live) na = ka;
+      for (; ba != 0; ++records) {
+        const int ja = __builtin_ctzll(ba);
+        BlendRecord(head[ja], &qs[ja][ra], &cs[ja][ra], px, &a);
+        ba = a.live ? ba & (ba - 1) : 0;
       }
-      records += na;
       StoreRow(a, ra, s);
       live[ra] = a.live;
       if (a.live == 0) rows_live &= ~(1u << ra);
@@ -408,6 +414,37 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
   }
   for (int i = 0; i < 256; i += 16) _mm512_store_ps(s->t_final + i, _mm512_load_ps(s->t + i));
   return records * 16;
+}
+
+// 8-bit output of a finished tile: out = C + T bg, clamped to [0, 1], floor(255 x + 0.5), as
+// To8 in cpu_renderer.cpp (the add is a rounded intrinsic, so it is never fused into an FMA).
+SPLATCAST_TARGET_AVX512 static inline __m128i To8x16(__m512 x) {
+  x = _mm512_min_ps(_mm512_max_ps(x, _mm512_setzero_ps()), _mm512_set1_ps(1.0f));
+  const __m512 y = _mm512_add_round_ps(_mm512_mul_ps(x, _mm512_set1_ps(255.0f)),
+                                       _mm512_set1_ps(0.5f),
+                                       _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  return _mm512_cvtepi32_epi8(_mm512_cvttps_epi32(y));
+}
+
+SPLATCAST_TARGET_AVX512 void WriteTileImageAvx512(const TileState* s, int w, int h,
+                                                  const float bg[3], int channels, uint8_t* dst,
+                                                  size_t row_bytes) {
+  const __m512 one = _mm512_set1_ps(1.0f);
+  const __m512 br = _mm512_set1_ps(bg[0]), bgg = _mm512_set1_ps(bg[1]), bb = _mm512_set1_ps(bg[2]);
+  // Byte k of the output takes channel k % channels of pixel k / channels.
+  alignas(64) uint8_t index[64];
+  for (int k = 0; k < 64; ++k) index[k] = uint8_t((k % channels) * 16 + k / channels);
+  const __m512i perm = _mm512_load_si512(index);
+  const uint64_t bytes = uint64_t(w) * uint64_t(channels);
+  const __mmask64 store = bytes >= 64 ? ~__mmask64(0) : (__mmask64(1) << bytes) - 1;
+  for (int y = 0; y < h; ++y) {
+    const __m512 t = _mm512_load_ps(s->t_final + 16 * y);
+    __m512i all = _mm512_castsi128_si512(To8x16(_mm512_fmadd_ps(t, br, _mm512_load_ps(s->r + 16 * y))));
+    all = _mm512_inserti32x4(all, To8x16(_mm512_fmadd_ps(t, bgg, _mm512_load_ps(s->g + 16 * y))), 1);
+    all = _mm512_inserti32x4(all, To8x16(_mm512_fmadd_ps(t, bb, _mm512_load_ps(s->b + 16 * y))), 2);
+    if (channels == 4) all = _mm512_inserti32x4(all, To8x16(_mm512_sub_ps(one, t)), 3);
+    _mm512_mask_storeu_epi8(dst + size_t(y) * row_bytes, store, _mm512_permutexvar_epi8(perm, all));
+  }
 }
 
 }  // namespace splatcast::render::cpu

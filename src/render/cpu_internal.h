@@ -34,8 +34,8 @@ int64_t PreprocessAvx2(const PreprocessParams& p, const scene::GaussianCloud& cl
 
 // A projected Gaussian, ready to blend. The pixel box [x0, x1) x [y0, y1) is the part of its
 // 3-sigma tile rectangle where alpha can still reach 1/255 (outside, the reference skips every
-// pixel anyway), clipped to the image. The first 32 bytes are the AVX-512 blend's per-row record
-// with con_b, con_c replaced by that row's terms (see BlendTileAvx512).
+// pixel anyway), clipped to the image. The first 32 bytes are the AVX-512 blend's splat head
+// (con_b, con_c unused there; see BlendTileAvx512).
 struct alignas(16) Splat {
   float u;           // pixel-space mean, in the reference's integer-pixel convention
   float pa;          // -A / 2, A = con_a (exact: con_a = -2 pa)
@@ -49,16 +49,18 @@ struct alignas(16) Splat {
 };
 static_assert(sizeof(Splat) == 48);
 
-// Splats per round of the AVX-512 blend (bounds the per-row record lists).
+// Splats per round of the AVX-512 blend (a row's splats of a round are one 64-bit mask).
 inline constexpr int kBlendChunk = 64;
 
 // Per-tile accumulation state, kTileSize x kTileSize pixels, row-major, plus the AVX-512
-// blend's per-row records.
+// blend's per-round splat data.
 struct alignas(64) TileState {
   float t[256];        // running transmittance; 0 once the pixel stopped
   float t_final[256];  // transmittance at the stop
   float r[256], g[256], b[256];
-  alignas(64) float rec[16][kBlendChunk][8];
+  alignas(64) float head[kBlendChunk][8];  // per splat of a round: u, -A/2, -, -, o, r, g, b
+  alignas(64) float q[kBlendChunk][16];    // per splat and row: -B dy
+  alignas(64) float c[kBlendChunk][16];    // per splat and row: -C dy^2 / 2
 };
 
 // Blends splats[order[0..count)] (front to back) into a fresh tile whose origin is (ox, oy) and
@@ -89,7 +91,12 @@ inline bool RowSpan(const Splat& g, float dy, float inv_a, int ox, int xs, int x
   *x1 = b;
   return true;
 }
+// The 8-bit RGB / RGBA pixels of a finished tile (t_final, r, g, b) over `bg`, into dst (the
+// tile's top-left pixel, rows row_bytes apart), with RenderTarget::image's rounding.
+void WriteTileImageAvx512(const TileState* s, int w, int h, const float bg[3], int channels,
+                          uint8_t* dst, size_t row_bytes);
+
 bool HasAvx2();
-bool HasAvx512();
+bool HasAvx512();  // avx512 f, dq, bw, vl and vbmi
 
 }  // namespace splatcast::render::cpu

@@ -306,6 +306,14 @@ void CpuRenderer::BlendTile(uint32_t tile, int worker, const float bg[3],
       path_ == Path::kAvx512 ? cpu::BlendTileAvx512(sorted_.data(), list, count, ox, oy, w, h, st)
       : path_ == Path::kAvx2 ? cpu::BlendTileAvx2(sorted_.data(), list, count, ox, oy, w, h, st)
                              : cpu::BlendTileScalar(sorted_.data(), list, count, ox, oy, w, h, st);
+  if (target.image && !target.frame && path_ == Path::kAvx512) {
+    const int ch = target.image->channels;
+    const size_t row_bytes = size_t(width_) * size_t(ch);
+    cpu::WriteTileImageAvx512(st, w, h, bg, ch,
+                              &target.image->pixels[size_t(oy) * row_bytes + size_t(ox) * size_t(ch)],
+                              row_bytes);
+    return;
+  }
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const int i = y * kTileSize + x;

@@ -363,6 +363,28 @@ TEST(RenderOutput, EightBitRoundingAndAlpha) {
   EXPECT_EQ(converted.pixels, rgb.pixels);
 }
 
+// The 8-bit-only output (vectorised on AVX-512) equals converting the float frame, for RGB and
+// RGBA and for partial tiles at the right and bottom borders.
+TEST(RenderOutput, ImageOnlyEqualsConvertedFrame) {
+  const auto cloud = RandomScene(12, 1500, 1);
+  for (CpuSimd simd : {CpuSimd::kAvx512, CpuSimd::kAvx2, CpuSimd::kScalar}) {
+    if (!Supported(simd)) continue;
+    auto renderer = CreateCpuRenderer({.threads = 2, .simd = simd});
+    for (auto [w, h] : {std::pair{37, 29}, std::pair{64, 48}, std::pair{15, 70}}) {
+      const scene::Camera cam = FrontCamera(w, h);
+      FrameBuffer f;
+      ASSERT_TRUE(renderer->Render(cloud, cam, {}, {.frame = &f}).has_value());
+      for (int channels : {3, 4}) {
+        core::Image direct(0, 0, channels), converted;
+        ASSERT_TRUE(renderer->Render(cloud, cam, {}, {.image = &direct}).has_value());
+        ToImage(f, channels, &converted);
+        EXPECT_EQ(direct.pixels, converted.pixels) << PathName(simd) << " " << w << "x" << h
+                                                   << " channels " << channels;
+      }
+    }
+  }
+}
+
 TEST(RenderBadInput, RejectsHugeAndEmptyImages) {
   auto renderer = CreateCpuRenderer();
   scene::GaussianCloud c;
