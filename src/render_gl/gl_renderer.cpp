@@ -443,6 +443,7 @@ void GlRenderer::Impl::RunFrame() {
     UniformI(scan_emit_, "u_count_slot", kVisible);
     Uniform(scan_emit_, "u_cap", n);
     Uniform(scan_emit_, "u_tiles_x", GLuint(f.tiles_x));
+    Uniform(scan_emit_, "u_tiles", GLuint(f.tiles_x * f.tiles_y));
     Uniform(scan_emit_, "u_pair_cap", pair_cap_);
     Bind(1, vals_[src]);
     Bind(4, splats_);
@@ -450,7 +451,7 @@ void GlRenderer::Impl::RunFrame() {
     Bind(8, pair_vals_[0]);
     Dispatch(Groups(n, kLocal));
     const int tiles = f.tiles_x * f.tiles_y;
-    const int bits = std::max(1, int(std::bit_width(unsigned(tiles - 1))));
+    const int bits = std::max(1, int(std::bit_width(unsigned(tiles))));  // ids 0..tiles (sentinel)
     int psrc = 0;
     RadixSort(pair_keys_, pair_vals_, kPairs, pair_cap_, bits, &psrc);
     final_pairs_ = psrc;
@@ -463,6 +464,7 @@ void GlRenderer::Impl::RunFrame() {
   if (n > 0) {
     Use(ranges_);
     Uniform(ranges_, "u_pair_cap", pair_cap_);
+    Uniform(ranges_, "u_tiles", GLuint(f.tiles_x * f.tiles_y));
     Bind(0, pair_keys_[final_pairs_]);
     Bind(1, ranges_buf_);
     Bind(5, counts_);

@@ -154,8 +154,15 @@ void main() {
   int tx0 = int(fx0) / TILE, tx1 = (int(fx1) - 1) / TILE + 1;
   int ty0 = int(fy0) / TILE, ty1 = (int(fy1) - 1) / TILE + 1;
   uvec2 box = uvec2(uint(fx0) | (uint(fx1) << 16), uint(fy0) | (uint(fy1) << 16));
-  splats[i] = Splat(vec2(u, v), box, vec4(c * det_inv, -b * det_inv, a * det_inv, op),
-                    vec4(rgb, 0.0), ivec4(tx0, ty0, tx1, ty1));
+  vec3 conic = vec3(c * det_inv, -b * det_inv, a * det_inv);
+  // Tiles of the box that the alpha >= 1/255 ellipse really meets; the emit pass repeats the
+  // test. level is stored with the CPU renderer's 0.2 % margin.
+  float tile_level = level * 1.002;
+  uint count = 0u;
+  for (int ty = ty0; ty < ty1; ++ty)
+    for (int tx = tx0; tx < tx1; ++tx) count += EllipseMeetsTile(vec2(u, v), conic, tile_level, tx, ty) ? 1u : 0u;
+  if (count == 0u) return;
+  splats[i] = Splat(vec2(u, v), box, vec4(conic, op), vec4(rgb, tile_level), ivec4(tx0, ty0, tx1, ty1));
   depth_bits[i] = floatBitsToUint(vz);  // positive floats order like their bits
-  touched[i] = uint((tx1 - tx0) * (ty1 - ty0));
+  touched[i] = count;
 }

@@ -98,6 +98,7 @@ layout(std430, binding = 4) readonly buffer Splats { Splat splats[]; };
 layout(std430, binding = 7) writeonly buffer Keys { uint tile_keys[]; };
 layout(std430, binding = 8) writeonly buffer Vals { uint pair_vals[]; };
 uniform uint u_tiles_x;
+uniform uint u_tiles;  // tile count: the sentinel key
 uniform uint u_pair_cap;
 
 void main() {
@@ -105,14 +106,27 @@ void main() {
   if (s >= ElementCount()) return;
   uint off = prefix[s] + block_sums[s / BLOCK];
   uint g = order[s];
-  ivec4 r = splats[g].rect;
+  uint end = s + 1u < ElementCount() ? prefix[s + 1u] + block_sums[(s + 1u) / BLOCK] : counts[COUNT_PAIRS];
+  Splat sp = splats[g];
+  ivec4 r = sp.rect;
+  // The preprocess pass counted these tiles with the same test; should a compiler round one
+  // borderline test differently, extra tiles are dropped and missing ones padded with the
+  // sentinel tile id u_tiles (sorted last, ignored): both only concern tiles without a pixel
+  // of alpha >= 1/255.
   for (int ty = r.y; ty < r.w; ++ty) {
     for (int tx = r.x; tx < r.z; ++tx) {
+      if (off >= end || !EllipseMeetsTile(sp.uv, sp.conic_opacity.xyz, sp.color.w, tx, ty)) continue;
       if (off < u_pair_cap) {  // an overflow is detected on the CPU, which grows and renders again
         tile_keys[off] = uint(ty) * u_tiles_x + uint(tx);
         pair_vals[off] = g;
       }
       ++off;
+    }
+  }
+  for (; off < end; ++off) {
+    if (off < u_pair_cap) {
+      tile_keys[off] = u_tiles;
+      pair_vals[off] = g;
     }
   }
 }

@@ -71,10 +71,13 @@ TEST_P(GlVsCpu, RandomScenesMatch) {
   EXPECT_GE(color.psnr, 45.0);
   EXPECT_GE(trans.psnr, 45.0);
   EXPECT_GE(color.within_one_level, 0.995);
-  // Same culling: visible counts and pair counts agree up to a Gaussian on a rounding edge.
+  // Same culling: visible counts agree up to a Gaussian on a rounding edge. GL lists a Gaussian
+  // only in tiles its alpha >= 1/255 ellipse meets, the CPU in every tile of its box: fewer
+  // pairs, same image.
   const auto& st = gl->LastStats();
   EXPECT_NEAR(double(st.visible), double(cpu.stats.visible), 2.0 + 0.002 * double(cpu.stats.visible));
-  EXPECT_NEAR(double(st.pairs), double(cpu.stats.pairs), 4.0 + 0.002 * double(cpu.stats.pairs));
+  EXPECT_LE(double(st.pairs), double(cpu.stats.pairs) * 1.002 + 4.0);
+  EXPECT_GT(double(st.pairs), double(cpu.stats.visible));
   EXPECT_LT(st.visible, st.gaussians);
   EXPECT_GT(st.visible, 0);
   std::printf("seed %u (%dx%d, SH %d): PSNR %.1f dB colour, %.1f dB T, %.4f%% within 1/255, "
@@ -150,8 +153,7 @@ TEST(GlRenderer, PairBuffersGrowWhenHugeGaussiansCoverEveryTile) {
   ASSERT_TRUE(gl->Render(cloud, cam, o, {.frame = &frame}).has_value());
   const CpuFrame cpu = RenderCpu(cloud, cam, o);
   EXPECT_GT(gl->LastStats().pairs, 4 * 300 + 4096);
-  // Equal up to Gaussians whose trimmed box lands on a rounding edge (the CPU's AVX2 log).
-  EXPECT_NEAR(double(gl->LastStats().pairs), double(cpu.stats.pairs), 0.002 * double(cpu.stats.pairs));
+  EXPECT_LE(double(gl->LastStats().pairs), double(cpu.stats.pairs) * 1.002);
   EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0);
 }
 
