@@ -84,6 +84,10 @@ class GlRenderer::Impl {
                       const render::RenderOptions& options, const render::RenderTarget& target);
   Status Collect(render::RenderStats* stats);
   GlContext& context() { return *ctx_; }
+  int64_t MaxGaussians(int sh_degree) const {
+    const size_t per = std::max<size_t>(64, (1 + size_t(scene::ShCoefficientCount(sh_degree)) * 3) * 4);
+    return int64_t(max_block_bytes_ / per);
+  }
 
  private:
   Result<Program> Build(const std::string& name, const std::string& defines,
@@ -105,6 +109,9 @@ class GlRenderer::Impl {
   void RunFrame();
   void RadixSort(Buffer* keys, Buffer* vals, int slot, uint32_t cap, int bits, int* src);
   Status WaitFence();
+  // kUnavailable when a buffer of n Gaussians would exceed what one shader storage block may
+  // address (GL_MAX_SHADER_STORAGE_BLOCK_SIZE: 128 MiB on llvmpipe) or 32-bit indices.
+  Status CheckSize(size_t n, int sh_coefficients) const;
 
   std::unique_ptr<GlContext> ctx_;
   const GlApi& gl_;
@@ -125,6 +132,7 @@ class GlRenderer::Impl {
   Buffer readback_;
   const uint8_t* mapped_ = nullptr;
   GLuint queries_[4] = {0, 0, 0, 0};
+  size_t max_block_bytes_ = 0;
 
   FrameParams frame_;
   render::RenderTarget target_;
@@ -217,6 +225,9 @@ Status GlRenderer::Impl::Init() {
   SPLATCAST_ASSIGN_OR_RETURN(ranges_, Build("ranges", "", {kShaderRanges}));
   SPLATCAST_ASSIGN_OR_RETURN(raster_, Build("raster", "", {kShaderRaster}));
   gl_.CreateQueries(GL_TIMESTAMP, 4, queries_);
+  GLint block = 0;  // GetIntegerv clamps larger limits (2 GiB on NVIDIA) to INT_MAX
+  gl_.GetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &block);
+  max_block_bytes_ = size_t(std::max(block, 1 << 24));
   Ensure(counts_, kCountsBytes, true);
   if (GLenum e = gl_.GetError(); e != GL_NO_ERROR)
     return Unexpected(ErrorCode::kInternal, "render_gl: GL error " + std::to_string(e) + " at start-up");
@@ -504,8 +515,7 @@ Status GlRenderer::Impl::SubmitCloud(const scene::GaussianCloud& cloud, const sc
   if (fence_) SPLATCAST_RETURN_IF_ERROR(Collect(nullptr));
   SPLATCAST_RETURN_IF_ERROR(ValidateFrame(camera, options, target));
   SPLATCAST_RETURN_IF_ERROR(cloud.Validate());
-  if (cloud.size() > 0x7fffffu * 64)
-    return Unexpected(ErrorCode::kInvalidArgument, "render_gl: too many Gaussians");
+  SPLATCAST_RETURN_IF_ERROR(CheckSize(cloud.size(), cloud.ShCount()));
   submitted_ = Clock::now();
   frame_ = FrameParams{};
   frame_.n = uint32_t(cloud.size());
@@ -534,6 +544,7 @@ Status GlRenderer::Impl::SetAvatar(const avatar::Avatar& av, std::span<const int
   if (fence_) SPLATCAST_RETURN_IF_ERROR(Collect(nullptr));
   if (!av.bound())
     return Unexpected(ErrorCode::kInvalidArgument, "render_gl: SetAvatar needs a mesh-bound avatar");
+  SPLATCAST_RETURN_IF_ERROR(CheckSize(av.size(), av.cloud().ShCount()));
   if (faces.size() != size_t(av.num_faces()) * 3)
     return Unexpected(ErrorCode::kInvalidArgument,
                       "render_gl: mesh has " + std::to_string(faces.size() / 3) +
@@ -597,6 +608,18 @@ Status GlRenderer::Impl::SubmitAvatar(std::span<const float> vertices, const sce
   return Ok();
 }
 
+Status GlRenderer::Impl::CheckSize(size_t n, int sh_coefficients) const {
+  const size_t attr = (1 + size_t(sh_coefficients) * 3) * n * 4;
+  const size_t largest = std::max({attr, n * 64, size_t(pair_cap_) * 4});
+  if (largest > max_block_bytes_ || (1 + size_t(sh_coefficients) * 3) * n >= (size_t(1) << 32))
+    return Unexpected(ErrorCode::kUnavailable,
+                      "render_gl: " + std::to_string(n) + " Gaussians need a " +
+                          std::to_string(largest >> 20) + " MiB storage buffer; " +
+                          ctx_->description() + " allows " + std::to_string(max_block_bytes_ >> 20) +
+                          " MiB");
+  return Ok();
+}
+
 Status GlRenderer::Impl::WaitFence() {
   for (int tries = 0; tries < 600; ++tries) {  // 60 s: a lost GPU, not a slow frame
     const GLenum r = gl_.ClientWaitSync(fence_, GL_SYNC_FLUSH_COMMANDS_BIT, 100'000'000);
@@ -619,6 +642,13 @@ Status GlRenderer::Impl::Collect(render::RenderStats* stats) {
   }
   uint32_t counts[kSlots];
   std::memcpy(counts, mapped_, kCountsBytes);
+  if (size_t(counts[kPairs]) * 4 > max_block_bytes_) {
+    done();
+    return Unexpected(ErrorCode::kUnavailable,
+                      "render_gl: " + std::to_string(counts[kPairs]) +
+                          " (tile, Gaussian) pairs exceed one storage buffer of " +
+                          std::to_string(max_block_bytes_ >> 20) + " MiB");
+  }
   if (counts[kPairs] > pair_cap_) {
     // More pairs than room: grow and run the frame again from the resident inputs.
     SPLATCAST_LOG_DEBUG("render_gl", "pair buffers grow from {} to {}", pair_cap_, counts[kPairs]);
@@ -749,6 +779,8 @@ Status GlRenderer::Collect() {
   CallScope scope(impl_->context(), stay_current_);
   return impl_->Collect(&stats_);
 }
+
+int64_t GlRenderer::MaxGaussians(int sh_degree) const { return impl_->MaxGaussians(sh_degree); }
 
 const std::string& GlRenderer::platform() const { return impl_->context().platform(); }
 const std::string& GlRenderer::description() const { return impl_->context().description(); }

@@ -215,6 +215,19 @@ TEST(GlRenderer, BadInputFailsWithAClearError) {
   EXPECT_FALSE(gl->Render(broken, OffAxisCamera(32, 32), Options(), {.frame = &frame}).has_value());
   // The renderer still works afterwards.
   EXPECT_TRUE(gl->Render(cloud, OffAxisCamera(32, 32), Options(), {.frame = &frame}).has_value());
+  // More Gaussians than one storage buffer can address is refused up front with the sizes,
+  // not rendered wrongly (checked where that is small enough to allocate here: llvmpipe's
+  // 128 MiB gives 684k Gaussians at SH 3).
+  const int64_t limit = gl->MaxGaussians(3);
+  EXPECT_GT(limit, 100000);
+  if (limit < 1000000) {
+    scene::GaussianCloud big;
+    big.Resize(size_t(limit) + 1, 3);
+    auto too_big = gl->Render(big, OffAxisCamera(32, 32), Options(), {.frame = &frame});
+    ASSERT_FALSE(too_big.has_value());
+    EXPECT_EQ(too_big.error().code, ErrorCode::kUnavailable);
+    EXPECT_NE(too_big.error().message.find("MiB"), std::string::npos) << too_big.error().message;
+  }
   auto unknown = GlRenderer::Create({.platform = "vulkan"});
   ASSERT_FALSE(unknown.has_value());
   EXPECT_EQ(unknown.error().code, ErrorCode::kInvalidArgument);

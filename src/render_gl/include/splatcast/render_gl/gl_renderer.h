@@ -65,6 +65,10 @@ class GlRenderer : public render::Renderer {
                       const render::RenderOptions& options, const render::RenderTarget& target);
   Status Collect();
 
+  // The most Gaussians one frame may hold at this SH degree (one shader storage block per
+  // attribute array: GL_MAX_SHADER_STORAGE_BLOCK_SIZE, 128 MiB on llvmpipe); larger clouds
+  // and avatars fail with kUnavailable.
+  int64_t MaxGaussians(int sh_degree) const;
   // "egl-device", "egl-surfaceless" or "osmesa", and the driver's version/renderer strings.
   const std::string& platform() const;
   const std::string& description() const;
