@@ -243,19 +243,19 @@ bool HasAvx512() {
          __builtin_cpu_supports("avx512vbmi");
 }
 
-// exp(x) for x <= 0 as 2^n 2^f, n = round(x log2 e), |f| <= 1/2, 2^f by a degree-5 fit
-// (relative error 2.4e-7) and 2^n by vscalefps; with the rounding of x log2 e, < 7e-7 relative
-// for the powers that matter (> -6). preprocess.cpp's CullLevel margin accounts for it.
+// exp(x) for x <= 0 as 2^n 2^f, n = round(x log2 e), |f| <= 1/2, 2^f by a degree-4 fit
+// (relative error 3.7e-6) and 2^n by vscalefps; with the rounding of x log2 e, < 5e-6 relative
+// for the powers that matter (> -6), far below the 1/255 the output resolves. preprocess.cpp's
+// CullLevel margin accounts for it. No clamp needed: very negative x gives 0 (or NaN for -inf,
+// which then fails the alpha >= 1/255 test), positive x is rejected by the power test.
 SPLATCAST_TARGET_AVX512 static inline __m512 Exp16(__m512 x) {
-  const __m512 t = _mm512_mul_ps(_mm512_max_ps(x, _mm512_set1_ps(-87.0f)),
-                                 _mm512_set1_ps(1.44269504088896341f));
+  const __m512 t = _mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f));
   const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
   const __m512 f = _mm512_sub_ps(t, n);
-  __m512 p = _mm512_set1_ps(0.0013278165133669972f);
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.009675555862486362f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.055507078766822815f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.24022118747234344f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.6931469440460205f));
+  __m512 p = _mm512_fmadd_ps(_mm512_set1_ps(0.009571807458996773f), f,
+                             _mm512_set1_ps(0.05591800436377525f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.24024702608585358f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(0.6931217908859253f));
   p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
   return _mm512_scalef_ps(p, n);
 }
@@ -282,7 +282,7 @@ SPLATCAST_TARGET_AVX512 static inline void StoreRow(const RowState& st, int r, T
 // (u, -A/2, -, -, o, r, g, b) (the head of a Splat), q = -B dy and c = -C dy^2 / 2 of the row.
 SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendRecord(
     const float* g, const float* q, const float* c, __m512 px, RowState* st) {
-  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
+  const __m512 zero = _mm512_setzero_ps();
   const __m512 dx = _mm512_sub_ps(_mm512_set1_ps(g[0]), px);
   const __m512 power = _mm512_fmadd_ps(
       _mm512_fmadd_ps(_mm512_set1_ps(g[1]), dx, _mm512_set1_ps(*q)), dx, _mm512_set1_ps(*c));
@@ -291,11 +291,12 @@ SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendR
   // valid does not depend on the running state, so only T and the live mask carry over.
   __mmask16 valid = _mm512_cmp_ps_mask(power, zero, _CMP_LE_OQ);
   valid = _mm512_mask_cmp_ps_mask(valid, alpha, _mm512_set1_ps(kAlphaMin), _CMP_GE_OQ);
-  const __m512 next = _mm512_mul_ps(st->t, _mm512_sub_ps(one, alpha));
+  // T (1 - alpha) as T - alpha T: the same value up to one rounding, one multiply less.
+  const __m512 wgt = _mm512_mul_ps(alpha, st->t);
+  const __m512 next = _mm512_sub_ps(st->t, wgt);
   const __mmask16 ge = _mm512_cmp_ps_mask(next, _mm512_set1_ps(kTMin), _CMP_GE_OQ);
   const __mmask16 vl = valid & st->live;
   const __mmask16 blend = vl & ge;
-  const __m512 wgt = _mm512_mul_ps(alpha, st->t);
   st->cr = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[5]), wgt, st->cr, blend);
   st->cg = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[6]), wgt, st->cg, blend);
   st->cb = _mm512_mask3_fmadd_ps(_mm512_set1_ps(g[7]), wgt, st->cb, blend);

@@ -19,14 +19,14 @@ namespace {
 // The quad-form level beyond which the blend's alpha is certainly < 1/255, from the exact
 // level0 = 2 ln(255 o): 0.2 % relative, plus the blend's float error on the power, which grows
 // with the magnitude of its terms inside the box (<= 2 level k + A + C, k = a c / det being the
-// conic's conditioning 1 / (1 - rho^2)), plus the exp approximations (< 1e-6 relative, so
-// < 2e-6 on the quad form).
+// conic's conditioning 1 / (1 - rho^2)), plus the exp approximations (< 5e-6 relative, so
+// < 1e-5 on the quad form).
 // Without alpha culling: infinity, so that the box is the whole tile rectangle and every row of
 // every tile is evaluated, as in the reference.
 inline float CullLevel(float level0, float a, float c, float det_inv, bool cull) {
   if (!cull) return INFINITY;
   const float k = a * c * det_inv;
-  return level0 * 1.002f + 4e-6f * (2.0f * level0 * k + (a + c) * det_inv) + 4e-6f;
+  return level0 * 1.002f + 4e-6f * (2.0f * level0 * k + (a + c) * det_inv) + 1.2e-5f;
 }
 
 __attribute__((target("avx2,fma"))) inline __m256 CullLevel8(__m256 level0, __m256 a, __m256 c,
@@ -35,7 +35,7 @@ __attribute__((target("avx2,fma"))) inline __m256 CullLevel8(__m256 level0, __m2
   const __m256 terms = _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(2.0f), level0), k,
                                        _mm256_mul_ps(_mm256_add_ps(a, c), det_inv));
   return _mm256_fmadd_ps(_mm256_set1_ps(4e-6f), terms,
-                         _mm256_fmadd_ps(level0, _mm256_set1_ps(1.002f), _mm256_set1_ps(4e-6f)));
+                         _mm256_fmadd_ps(level0, _mm256_set1_ps(1.002f), _mm256_set1_ps(1.2e-5f)));
 }
 
 }  // namespace
