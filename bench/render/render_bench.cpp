@@ -4,9 +4,11 @@
 // and the random head-shell scene of docs/reference/3dgs-rasterizer.md B.3 for comparison.
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -28,7 +30,15 @@ struct Totals {
   double flame_ms = 0, binding_ms = 0, frame_ms = 0;
   double cpu_ms = 0;  // CPU time of all threads: what the frame costs on an otherwise idle machine
   int64_t frames = 0;
+  std::vector<double> frame_times;  // wall time of every frame, for the median and quantiles
 };
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = size_t(q * double(v.size() - 1) + 0.5);
+  std::nth_element(v.begin(), v.begin() + ptrdiff_t(k), v.end());
+  return v[k];
+}
 
 double ProcessCpuMs() {
   timespec ts{};
@@ -39,6 +49,10 @@ double ProcessCpuMs() {
 void Report(benchmark::State& state, const Totals& t) {
   const double f = double(std::max<int64_t>(1, t.frames));
   state.counters["frame_ms"] = t.frame_ms / f;
+  // Per-frame wall-time quantiles: the median is the figure; on a shared machine the
+  // 10 % quantile is closer to what an idle one gives.
+  state.counters["frame_p50_ms"] = Quantile(t.frame_times, 0.5);
+  state.counters["frame_p10_ms"] = Quantile(t.frame_times, 0.1);
   state.counters["cpu_ms_all_threads"] = t.cpu_ms / f;
   state.counters["flame_ms"] = t.flame_ms / f;
   state.counters["binding_ms"] = t.binding_ms / f;
@@ -115,7 +129,10 @@ void BM_DemoAvatarFrame(benchmark::State& state) {
       state.SkipWithError("frame failed");
       break;
     }
-    t.frame_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    t.frame_ms += ms;
+    t.frame_times.push_back(ms);
     t.cpu_ms += ProcessCpuMs() - c0;
     t.flame_ms += anim->last_flame_ms();
     t.binding_ms += anim->last_binding_ms();
@@ -133,6 +150,7 @@ BENCHMARK(BM_DemoAvatarFrame)
     ->Args({512, 400000, 0})
     ->Args({512, 100000, 1})
     ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
     ->UseRealTime();
 
 // The probe scene of the reference note (B.3), render only.
@@ -152,6 +170,7 @@ void BM_RenderHeadShell(benchmark::State& state) {
       break;
     }
     t.frame_ms += renderer->LastStats().total_ms;
+    t.frame_times.push_back(renderer->LastStats().total_ms);
     t.cpu_ms += ProcessCpuMs() - c0;
     Add(&t, renderer->LastStats());
   }
