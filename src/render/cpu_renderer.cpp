@@ -228,15 +228,11 @@ void CpuRenderer::SortAndBin() {
     }
     src = 1 - src;
   }
-  // Gather the splats into depth order so that everything downstream reads sequentially.
+  // Per-tile lists: chunks of the depth-sorted list gather their splats into depth order (so
+  // that everything downstream reads sequentially) and count their tiles, an exclusive scan over
+  // (tile, chunk) gives each chunk its place, and the scatter keeps depth order inside a tile.
   sorted_.resize(m);
   const uint32_t* order = sort_vals_[src].data();
-  pool_->ParallelRange(int64_t(m), 8192, [&](int64_t b, int64_t e, int) {
-    for (int64_t k = b; k < e; ++k) sorted_[size_t(k)] = splats_[order[k]];
-  });
-
-  // Per-tile lists: chunks of the depth-sorted list count their tiles, an exclusive scan over
-  // (tile, chunk) gives each chunk its place, and the scatter keeps depth order inside a tile.
   const int tiles = tiles_x_ * tiles_y_;
   const int chunks = std::max(1, std::min<int>(pool_->size() * 2, int(m / 1024) + 1));
   tile_counts_.assign(size_t(chunks) * tiles, 0);
@@ -245,7 +241,7 @@ void CpuRenderer::SortAndBin() {
     uint32_t* counts = &tile_counts_[size_t(c) * tiles];
     const size_t b = size_t(c) * per, e = std::min(m, b + per);
     for (size_t k = b; k < e; ++k) {
-      const Splat& s = sorted_[k];
+      const Splat& s = sorted_[k] = splats_[order[k]];
       const int tx0 = s.x0 / kTileSize, tx1 = (s.x1 - 1) / kTileSize;
       const int ty0 = s.y0 / kTileSize, ty1 = (s.y1 - 1) / kTileSize;
       for (int ty = ty0; ty <= ty1; ++ty)
