@@ -158,8 +158,7 @@ BENCHMARK(BM_DemoAvatar)
     ->ArgNames({"backend", "side", "gaussians"})
     ->ArgsProduct({{kCpu, kGl, kGlBound}, {256, 512}, {100000}})
     ->Unit(benchmark::kMillisecond)
-    ->UseManualTime()
-    ->MinTime(2.0);
+    ->UseManualTime();
 
 }  // namespace
 }  // namespace splatcast

@@ -72,6 +72,7 @@ class EglContext final : public GlContext {
  public:
   ~EglContext() override {
     if (context_ != EGL_NO_CONTEXT) {
+      eglBindAPI(EGL_OPENGL_API);
       if (eglGetCurrentContext() == context_)
         eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
       eglDestroyContext(display_, context_);
@@ -110,6 +111,9 @@ class EglContext final : public GlContext {
   }
 
   Status MakeCurrent() override {
+    // The bound API is per thread (EGL_OPENGL_ES_API on a new one), and eglGetCurrentContext
+    // answers for the bound API only.
+    eglBindAPI(EGL_OPENGL_API);
     if (eglGetCurrentContext() == context_) return Ok();
     if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_))
       return Unexpected(ErrorCode::kUnavailable,
@@ -118,6 +122,7 @@ class EglContext final : public GlContext {
     return Ok();
   }
   void Release() override {
+    eglBindAPI(EGL_OPENGL_API);
     if (eglGetCurrentContext() == context_)
       eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
   }

@@ -2,4 +2,4 @@
 splatcast_add_test(NAME render_gl_test
   SOURCES gl_render_test.cpp gl_avatar_test.cpp
   DEPS splatcast::render_gl splatcast::render splatcast::avatar splatcast::synth splatcast::flame
-  LABELS unit gl)
+  LABELS unit)

@@ -3,6 +3,8 @@
 // Gaussians, every context platform, both output kinds, the async path and bad input.
 #include <cmath>
 #include <limits>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -241,12 +243,35 @@ TEST(GlRenderer, CreatedOnOneThreadRenderedOnAnother) {
   const scene::Camera cam = OffAxisCamera(32, 32);
   render::FrameBuffer here, there;
   ASSERT_TRUE((*r)->Render(cloud, cam, Options(), {.frame = &here}).has_value());
+  // The worker stays alive while the first thread renders again: its call must have released
+  // the context (a thread that exits would release it anyway).
   Status st;
-  std::thread worker([&] { st = (*r)->Render(cloud, cam, Options(), {.frame = &there}); });
-  worker.join();
+  std::mutex m;
+  std::condition_variable cv;
+  bool rendered = false, finish = false;
+  std::thread worker([&] {
+    st = (*r)->Render(cloud, cam, Options(), {.frame = &there});
+    std::unique_lock lock(m);
+    rendered = true;
+    cv.notify_all();
+    cv.wait(lock, [&] { return finish; });
+  });
+  {
+    std::unique_lock lock(m);
+    cv.wait(lock, [&] { return rendered; });
+  }
   ASSERT_TRUE(st.has_value()) << st.error().ToString();
   EXPECT_EQ(here.color, there.color);
-  r->reset();  // destroyed on the first thread again
+  render::FrameBuffer again;
+  EXPECT_TRUE((*r)->Render(cloud, cam, Options(), {.frame = &again}).has_value());
+  EXPECT_EQ(here.color, again.color);
+  r->reset();  // destroyed on the first thread while the worker still lives
+  {
+    std::lock_guard lock(m);
+    finish = true;
+  }
+  cv.notify_all();
+  worker.join();
 }
 
 TEST(BackendSelection, NamesAndFallback) {
