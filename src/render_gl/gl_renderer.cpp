@@ -71,7 +71,8 @@ struct FrameParams {
 
 class GlRenderer::Impl {
  public:
-  explicit Impl(std::unique_ptr<GlContext> ctx) : ctx_(std::move(ctx)), gl_(ctx_->gl()) {}
+  Impl(std::unique_ptr<GlContext> ctx, bool allow_subgroups)
+      : ctx_(std::move(ctx)), gl_(ctx_->gl()), allow_subgroups_(allow_subgroups) {}
   ~Impl();
 
   Status Init();
@@ -84,6 +85,8 @@ class GlRenderer::Impl {
                       const render::RenderOptions& options, const render::RenderTarget& target);
   Status Collect(render::RenderStats* stats);
   GlContext& context() { return *ctx_; }
+  bool subgroups() const { return subgroups_; }
+  const std::string& sort_path() const { return sort_path_; }
   int64_t MaxGaussians(int sh_degree) const {
     const size_t per = std::max<size_t>(64, (1 + size_t(scene::ShCoefficientCount(sh_degree)) * 3) * 4);
     return int64_t(max_block_bytes_ / per);
@@ -91,7 +94,11 @@ class GlRenderer::Impl {
 
  private:
   Result<Program> Build(const std::string& name, const std::string& defines,
-                        std::initializer_list<std::string_view> parts);
+                        std::initializer_list<std::string_view> parts, bool subgroups = false);
+  // The optional subgroup path: where GL_KHR_shader_subgroup offers arithmetic in compute
+  // shaders, the sort's scans use subgroup scans, kept only if they sort a test set exactly
+  // like std::stable_sort. Returns why not otherwise.
+  std::string TrySubgroups();
   GLint Loc(Program& p, std::string_view name);
   void Uniform(Program& p, std::string_view name, GLuint v) { gl_.ProgramUniform1ui(p.id, Loc(p, name), v); }
   void UniformI(Program& p, std::string_view name, GLint v) { gl_.ProgramUniform1i(p.id, Loc(p, name), v); }
@@ -115,6 +122,7 @@ class GlRenderer::Impl {
 
   std::unique_ptr<GlContext> ctx_;
   const GlApi& gl_;
+  bool allow_subgroups_ = true;
   Program bind_faces_, bind_gaussians_, preprocess_, scan_flags_, scan_gather_, scan_single_,
       scan_compact_, scan_emit_, radix_hist_, radix_scatter_, ranges_, raster_;
 
@@ -133,6 +141,8 @@ class GlRenderer::Impl {
   const uint8_t* mapped_ = nullptr;
   GLuint queries_[4] = {0, 0, 0, 0};
   size_t max_block_bytes_ = 0;
+  bool subgroups_ = false;
+  std::string sort_path_;
 
   FrameParams frame_;
   render::RenderTarget target_;
@@ -161,9 +171,14 @@ GlRenderer::Impl::~Impl() {
 }
 
 Result<Program> GlRenderer::Impl::Build(const std::string& name, const std::string& defines,
-                                        std::initializer_list<std::string_view> parts) {
-  std::string source = "#version 450\n#define TILE " + std::to_string(render::kTileSize) + "\n" +
-                       defines + std::string(shaders::kShaderCommon);
+                                        std::initializer_list<std::string_view> parts,
+                                        bool subgroups) {
+  std::string source = "#version 450\n";
+  if (subgroups)
+    source += "#extension GL_KHR_shader_subgroup_basic : require\n"
+              "#extension GL_KHR_shader_subgroup_arithmetic : require\n#define SUBGROUP_SCAN\n";
+  source += "#define TILE " + std::to_string(render::kTileSize) + "\n" + defines +
+            std::string(shaders::kShaderCommon);
   for (std::string_view p : parts) source += p;
   const GLuint shader = gl_.CreateShader(GL_COMPUTE_SHADER);
   const char* text = source.c_str();
@@ -231,6 +246,11 @@ Status GlRenderer::Impl::Init() {
   Ensure(counts_, kCountsBytes, true);
   if (GLenum e = gl_.GetError(); e != GL_NO_ERROR)
     return Unexpected(ErrorCode::kInternal, "render_gl: GL error " + std::to_string(e) + " at start-up");
+  sort_path_ = "plain compute sort";
+  if (allow_subgroups_) {
+    const std::string why = TrySubgroups();
+    sort_path_ = why.empty() ? "subgroup sort" : "plain compute sort: " + why;
+  }
   return Ok();
 }
 
@@ -608,6 +628,64 @@ Status GlRenderer::Impl::SubmitAvatar(std::span<const float> vertices, const sce
   return Ok();
 }
 
+std::string GlRenderer::Impl::TrySubgroups() {
+  if (!ctx_->HasExtension("GL_KHR_shader_subgroup")) return "no GL_KHR_shader_subgroup";
+  GLint stages = 0, features = 0, size = 0;
+  gl_.GetIntegerv(GL_SUBGROUP_SUPPORTED_STAGES_KHR, &stages);
+  gl_.GetIntegerv(GL_SUBGROUP_SUPPORTED_FEATURES_KHR, &features);
+  gl_.GetIntegerv(GL_SUBGROUP_SIZE_KHR, &size);
+  if (!(stages & GL_COMPUTE_SHADER_BIT) || !(features & GL_SUBGROUP_FEATURE_ARITHMETIC_BIT_KHR) ||
+      size < 16)
+    return "subgroups without compute arithmetic or smaller than 16 (size " + std::to_string(size) + ")";
+  using namespace shaders;
+  auto single = Build("scan/single+subgroup", "#define SCAN_SINGLE\n", {kShaderGroupScan, kShaderScan}, true);
+  if (!single) return single.error().message;
+  auto scatter = Build("radix/scatter+subgroup", "#define RADIX_SCATTER\n", {kShaderGroupScan, kShaderRadix}, true);
+  if (!scatter) {
+    gl_.DeleteProgram(single->id);
+    return scatter.error().message;
+  }
+  std::swap(scan_single_, *single);
+  std::swap(radix_scatter_, *scatter);
+  // Self-test: 40k keys with many duplicates (stability shows) through the full 32-bit sort.
+  const uint32_t n = 40000;
+  std::vector<uint32_t> keys(n), vals(n);
+  uint32_t x = 12345;
+  for (uint32_t i = 0; i < n; ++i) {
+    x = x * 1664525u + 1013904223u;
+    keys[i] = (x >> 3) & 0xf00f00ffu;
+    vals[i] = i;
+  }
+  frame_.n = n;
+  frame_.width = frame_.height = 16;
+  frame_.tiles_x = frame_.tiles_y = 1;
+  EnsureFrameBuffers();
+  gl_.NamedBufferSubData(keys_[0].id, 0, n * 4, keys.data());
+  gl_.NamedBufferSubData(vals_[0].id, 0, n * 4, vals.data());
+  uint32_t counts[kSlots] = {n, 0, 0, 0, 0, 0, 0, 0};
+  gl_.NamedBufferSubData(counts_.id, 0, kCountsBytes, counts);
+  int src = 0;
+  RadixSort(keys_, vals_, kVisible, n, 32, &src);
+  std::vector<uint32_t> got_keys(n), got_vals(n);
+  gl_.GetNamedBufferSubData(keys_[src].id, 0, n * 4, got_keys.data());
+  gl_.GetNamedBufferSubData(vals_[src].id, 0, n * 4, got_vals.data());
+  std::vector<uint32_t> order(n);
+  for (uint32_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
+  bool same = gl_.GetError() == GL_NO_ERROR;
+  for (uint32_t i = 0; same && i < n; ++i) same = got_vals[i] == order[i] && got_keys[i] == keys[order[i]];
+  if (!same) {
+    std::swap(scan_single_, *single);
+    std::swap(radix_scatter_, *scatter);
+  }
+  gl_.DeleteProgram(single->id);
+  gl_.DeleteProgram(scatter->id);
+  frame_ = FrameParams{};
+  if (!same) return "the subgroup sort disagreed with std::stable_sort; using the plain path";
+  subgroups_ = true;
+  return "";
+}
+
 Status GlRenderer::Impl::CheckSize(size_t n, int sh_coefficients) const {
   const size_t attr = (1 + size_t(sh_coefficients) * 3) * n * 4;
   const size_t largest = std::max({attr, n * 64, size_t(pair_cap_) * 4});
@@ -733,10 +811,11 @@ GlRenderer::~GlRenderer() = default;
 
 Result<std::unique_ptr<GlRenderer>> GlRenderer::Create(const GlRendererOptions& options) {
   SPLATCAST_ASSIGN_OR_RETURN(auto ctx, CreateContext({.platform = options.platform, .device = options.device}));
-  auto impl = std::make_unique<Impl>(std::move(ctx));
+  auto impl = std::make_unique<Impl>(std::move(ctx), options.allow_subgroups);
   SPLATCAST_RETURN_IF_ERROR(impl->Init());
   impl->context().Release();  // the first call makes it current on the rendering thread
-  SPLATCAST_LOG_INFO("render_gl", "GL renderer on {}", impl->context().description());
+  SPLATCAST_LOG_INFO("render_gl", "GL renderer on {} ({})", impl->context().description(),
+                     impl->sort_path());
   std::unique_ptr<GlRenderer> r(new GlRenderer(std::move(impl)));
   r->stay_current_ = options.stay_current;
   return r;
@@ -779,6 +858,8 @@ Status GlRenderer::Collect() {
   CallScope scope(impl_->context(), stay_current_);
   return impl_->Collect(&stats_);
 }
+
+bool GlRenderer::UsesSubgroups() const { return impl_->subgroups(); }
 
 int64_t GlRenderer::MaxGaussians(int sh_degree) const { return impl_->MaxGaussians(sh_degree); }
 

@@ -1,6 +1,30 @@
-// Work-group exclusive prefix sum over 256 invocations (Hillis-Steele in shared memory). Every
-// invocation of the group must call it (it has barriers). Returns the exclusive prefix of v;
-// *total gets the group's sum.
+// Work-group exclusive prefix sum over 256 invocations. Every invocation of the group must
+// call it (it has barriers). Returns the exclusive prefix of v; *total gets the group's sum.
+// With SUBGROUP_SCAN (GL_KHR_shader_subgroup_arithmetic, subgroups of 16 or more) a subgroup
+// scan plus one shared-memory step over the subgroup sums; otherwise Hillis-Steele in shared
+// memory (8 steps), the only path on llvmpipe.
+#if defined(SUBGROUP_SCAN)
+shared uint s_subgroup_sums[64];
+
+uint GroupExclusiveScan(uint v, out uint total) {
+  uint exclusive = subgroupExclusiveAdd(v);
+  if (gl_SubgroupInvocationID == gl_SubgroupSize - 1u) s_subgroup_sums[gl_SubgroupID] = exclusive + v;
+  barrier();
+  if (gl_SubgroupID == 0u) {
+    bool lane = gl_SubgroupInvocationID < gl_NumSubgroups;
+    uint w = lane ? s_subgroup_sums[gl_SubgroupInvocationID] : 0u;
+    uint before = subgroupExclusiveAdd(w);
+    uint all_sum = subgroupAdd(w);
+    if (lane) s_subgroup_sums[gl_SubgroupInvocationID] = before;
+    if (gl_SubgroupInvocationID == 0u) s_subgroup_sums[63] = all_sum;
+  }
+  barrier();
+  total = s_subgroup_sums[63];
+  uint result = exclusive + s_subgroup_sums[gl_SubgroupID];
+  barrier();  // s_subgroup_sums may be reused right after
+  return result;
+}
+#else
 shared uint s_scan[256];
 
 uint GroupExclusiveScan(uint v, out uint total) {
@@ -18,3 +42,4 @@ uint GroupExclusiveScan(uint v, out uint total) {
   barrier();  // s_scan may be reused right after
   return inclusive - v;
 }
+#endif

@@ -28,6 +28,9 @@ struct GlRendererOptions {
   std::string platform = "auto";
   int device = -1;  // egl-device index (eglQueryDevicesEXT order); -1 = hardware devices first
   bool stay_current = false;  // see the threading note above
+  // Use GL_KHR_shader_subgroup scans in the sort where the driver has them (not llvmpipe),
+  // after a start-up self-test against std::stable_sort.
+  bool allow_subgroups = true;
 };
 
 class GlRenderer : public render::Renderer {
@@ -69,6 +72,8 @@ class GlRenderer : public render::Renderer {
   // attribute array: GL_MAX_SHADER_STORAGE_BLOCK_SIZE, 128 MiB on llvmpipe); larger clouds
   // and avatars fail with kUnavailable.
   int64_t MaxGaussians(int sh_degree) const;
+  // Whether the sort runs on the subgroup path (see GlRendererOptions::allow_subgroups).
+  bool UsesSubgroups() const;
   // "egl-device", "egl-surfaceless" or "osmesa", and the driver's version/renderer strings.
   const std::string& platform() const;
   const std::string& description() const;
