@@ -6,6 +6,8 @@
 // Input: a run of messages, each [2-byte big-endian length][flags: bit 0 = binary frame][bytes].
 #include <splatcast/transport/websocket_server.h>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include <cstdlib>
 #include <memory>
 
@@ -48,6 +50,9 @@ rooms:
 )";
 
 transport::Handler* StartDaemon() {
+  // libprotobuf logs a line per invalid UTF-8 string field; silence it so the run is not
+  // spent writing stderr (the server's own handling: /work/notes/patches, docs/reliability.md).
+  google::protobuf::SetLogHandler(nullptr);
   auto config = server::ParseConfig(kConfig, "fuzz-config");
   if (!config) {
     std::fprintf(stderr, "fuzz config: %s\n", config.error().message.c_str());

@@ -1,5 +1,6 @@
 // NPZ archives (libzip: stored, deflated, zip64) and the NPY arrays inside; a bare NPY when the
 // input starts with the NPY magic.
+#include <splatcast/formats/array_file.h>
 #include <splatcast/formats/npy.h>
 
 #include <cstring>

@@ -76,6 +76,9 @@ def ws_cases(max_bytes):
             pb_varint(3, 1)))], "error"),
         ("replay path traversal", [ws_frame(2, join), ws_frame(2, pb_len(12, pb_len(1, b"a0") + pb_len(
             2, b"../../etc/passwd")))], "error"),
+        # JoinRoom.room = 0xff 0xfe: proto3 strings must be UTF-8, so the parse fails.
+        ("20 invalid UTF-8 strings", [ws_frame(2, pb_len(1, pb_len(1, b"\xff\xfe")))
+                                      for _ in range(20)], "error"),
         ("oversized message", [ws_frame(2, big)], "close"),
         ("oversized in fragments", [ws_frame(2, b"\x0a" * 30000, fin=False)] +
          [ws_frame(0, b"\x0a" * 30000, fin=False) for _ in range(4)] + [ws_frame(0, b"", fin=True)],
@@ -135,6 +138,9 @@ def run_ws(args):
             except (OSError, ConnectionError) as e:
                 got = {"exception": str(e)}
             alive = server.alive() and server.http("/healthz")[0] == 200
+            if "UTF-8" in name:
+                got["protobuf_log_lines"] = sum(1 for line in open(server.log_path, errors="replace")
+                                                if "libprotobuf ERROR" in line)
             if expect == "error":
                 ok = got.get("errors", 0) > 0
             elif expect == "close":
