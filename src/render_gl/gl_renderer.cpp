@@ -86,6 +86,9 @@ class GlRenderer::Impl {
   Status Collect(render::RenderStats* stats);
   GlContext& context() { return *ctx_; }
   bool subgroups() const { return subgroups_; }
+  bool busy() const { return fence_ != nullptr; }
+  // Sorts a fixed test set with the active programs and compares with std::stable_sort.
+  bool SortMatchesStableSort();
   const std::string& sort_path() const { return sort_path_; }
   int64_t MaxGaussians(int sh_degree) const {
     const size_t per = std::max<size_t>(64, (1 + size_t(scene::ShCoefficientCount(sh_degree)) * 3) * 4);
@@ -99,6 +102,7 @@ class GlRenderer::Impl {
   // shaders, the sort's scans use subgroup scans, kept only if they sort a test set exactly
   // like std::stable_sort. Returns why not otherwise.
   std::string TrySubgroups();
+
   GLint Loc(Program& p, std::string_view name);
   void Uniform(Program& p, std::string_view name, GLuint v) { gl_.ProgramUniform1ui(p.id, Loc(p, name), v); }
   void UniformI(Program& p, std::string_view name, GLint v) { gl_.ProgramUniform1i(p.id, Loc(p, name), v); }
@@ -628,6 +632,39 @@ Status GlRenderer::Impl::SubmitAvatar(std::span<const float> vertices, const sce
   return Ok();
 }
 
+bool GlRenderer::Impl::SortMatchesStableSort() {
+  // 40k keys with many duplicates (so that stability shows) through the full 32-bit sort.
+  const uint32_t n = 40000;
+  std::vector<uint32_t> keys(n), vals(n);
+  uint32_t x = 12345;
+  for (uint32_t i = 0; i < n; ++i) {
+    x = x * 1664525u + 1013904223u;
+    keys[i] = (x >> 3) & 0xf00f00ffu;
+    vals[i] = i;
+  }
+  frame_ = FrameParams{};
+  frame_.n = n;
+  frame_.width = frame_.height = 16;
+  frame_.tiles_x = frame_.tiles_y = 1;
+  EnsureFrameBuffers();
+  gl_.NamedBufferSubData(keys_[0].id, 0, n * 4, keys.data());
+  gl_.NamedBufferSubData(vals_[0].id, 0, n * 4, vals.data());
+  const uint32_t counts[kSlots] = {n, 0, 0, 0, 0, 0, 0, 0};
+  gl_.NamedBufferSubData(counts_.id, 0, kCountsBytes, counts);
+  int src = 0;
+  RadixSort(keys_, vals_, kVisible, n, 32, &src);
+  std::vector<uint32_t> got_keys(n), got_vals(n);
+  gl_.GetNamedBufferSubData(keys_[src].id, 0, n * 4, got_keys.data());
+  gl_.GetNamedBufferSubData(vals_[src].id, 0, n * 4, got_vals.data());
+  frame_ = FrameParams{};
+  std::vector<uint32_t> order(n);
+  for (uint32_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
+  bool same = gl_.GetError() == GL_NO_ERROR;
+  for (uint32_t i = 0; same && i < n; ++i) same = got_vals[i] == order[i] && got_keys[i] == keys[order[i]];
+  return same;
+}
+
 std::string GlRenderer::Impl::TrySubgroups() {
   if (!ctx_->HasExtension("GL_KHR_shader_subgroup")) return "no GL_KHR_shader_subgroup";
   GLint stages = 0, features = 0, size = 0;
@@ -647,40 +684,13 @@ std::string GlRenderer::Impl::TrySubgroups() {
   }
   std::swap(scan_single_, *single);
   std::swap(radix_scatter_, *scatter);
-  // Self-test: 40k keys with many duplicates (stability shows) through the full 32-bit sort.
-  const uint32_t n = 40000;
-  std::vector<uint32_t> keys(n), vals(n);
-  uint32_t x = 12345;
-  for (uint32_t i = 0; i < n; ++i) {
-    x = x * 1664525u + 1013904223u;
-    keys[i] = (x >> 3) & 0xf00f00ffu;
-    vals[i] = i;
-  }
-  frame_.n = n;
-  frame_.width = frame_.height = 16;
-  frame_.tiles_x = frame_.tiles_y = 1;
-  EnsureFrameBuffers();
-  gl_.NamedBufferSubData(keys_[0].id, 0, n * 4, keys.data());
-  gl_.NamedBufferSubData(vals_[0].id, 0, n * 4, vals.data());
-  uint32_t counts[kSlots] = {n, 0, 0, 0, 0, 0, 0, 0};
-  gl_.NamedBufferSubData(counts_.id, 0, kCountsBytes, counts);
-  int src = 0;
-  RadixSort(keys_, vals_, kVisible, n, 32, &src);
-  std::vector<uint32_t> got_keys(n), got_vals(n);
-  gl_.GetNamedBufferSubData(keys_[src].id, 0, n * 4, got_keys.data());
-  gl_.GetNamedBufferSubData(vals_[src].id, 0, n * 4, got_vals.data());
-  std::vector<uint32_t> order(n);
-  for (uint32_t i = 0; i < n; ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
-  bool same = gl_.GetError() == GL_NO_ERROR;
-  for (uint32_t i = 0; same && i < n; ++i) same = got_vals[i] == order[i] && got_keys[i] == keys[order[i]];
+  const bool same = SortMatchesStableSort();
   if (!same) {
     std::swap(scan_single_, *single);
     std::swap(radix_scatter_, *scatter);
   }
   gl_.DeleteProgram(single->id);
   gl_.DeleteProgram(scatter->id);
-  frame_ = FrameParams{};
   if (!same) return "the subgroup sort disagreed with std::stable_sort; using the plain path";
   subgroups_ = true;
   return "";
@@ -860,6 +870,16 @@ Status GlRenderer::Collect() {
 }
 
 bool GlRenderer::UsesSubgroups() const { return impl_->subgroups(); }
+
+Status GlRenderer::VerifySort() {
+  CallScope scope(impl_->context(), stay_current_);
+  SPLATCAST_RETURN_IF_ERROR(impl_->context().MakeCurrent());
+  if (impl_->busy())
+    return Unexpected(ErrorCode::kInvalidArgument, "render_gl: VerifySort with a frame in flight");
+  if (!impl_->SortMatchesStableSort())
+    return Unexpected(ErrorCode::kInternal, "render_gl: the GPU radix sort disagrees with std::stable_sort");
+  return Ok();
+}
 
 int64_t GlRenderer::MaxGaussians(int sh_degree) const { return impl_->MaxGaussians(sh_degree); }
 

@@ -96,6 +96,22 @@ INSTANTIATE_TEST_SUITE_P(Scenes, GlVsCpu,
                                            SceneCase{4, 2500, 3, 128, 96},
                                            SceneCase{6, 400, 1, 33, 17}));
 
+TEST(GlRenderer, RadixSortIsAStableSort) {
+  SPLATCAST_REQUIRE_GL(gl);
+  const Status st = gl->VerifySort();
+  EXPECT_TRUE(st.has_value()) << st.error().ToString();
+  // llvmpipe has no GL_KHR_shader_subgroup: the plain path is the one verified here.
+  if (gl->description().find("llvmpipe") != std::string::npos) {
+    EXPECT_FALSE(gl->UsesSubgroups());
+  }
+  // The renderer still renders after the self-test reused its buffers.
+  const auto cloud = RandomScene(2, 500, 1);
+  const scene::Camera cam = OffAxisCamera(40, 40);
+  render::FrameBuffer frame;
+  ASSERT_TRUE(gl->Render(cloud, cam, Options(), {.frame = &frame}).has_value());
+  EXPECT_GE(Compare(frame.color, RenderCpu(cloud, cam, Options()).frame.color).psnr, 45.0);
+}
+
 TEST(GlRenderer, EveryContextPlatformRendersTheSameImage) {
   SPLATCAST_REQUIRE_GL(shared);
   const auto cloud = RandomScene(11, 600, 2);

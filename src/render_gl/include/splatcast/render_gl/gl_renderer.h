@@ -74,6 +74,9 @@ class GlRenderer : public render::Renderer {
   int64_t MaxGaussians(int sh_degree) const;
   // Whether the sort runs on the subgroup path (see GlRendererOptions::allow_subgroups).
   bool UsesSubgroups() const;
+  // Runs the start-up self-test of the GPU radix sort (40k keys with duplicates, all 32 bits)
+  // on the active path: kInternal when it disagrees with std::stable_sort. For diagnostics.
+  Status VerifySort();
   // "egl-device", "egl-surfaceless" or "osmesa", and the driver's version/renderer strings.
   const std::string& platform() const;
   const std::string& description() const;
