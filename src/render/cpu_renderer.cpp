@@ -241,6 +241,9 @@ void CpuRenderer::SortAndBin() {
     uint32_t* counts = &tile_counts_[size_t(c) * tiles];
     const size_t b = size_t(c) * per, e = std::min(m, b + per);
     for (size_t k = b; k < e; ++k) {
+      // The reads are scattered and the tile loops below branch on them: fetch ahead.
+      if (k + 16 < e) __builtin_prefetch(&splats_[order[k + 16]]);
+      if (k + 16 < e) __builtin_prefetch(reinterpret_cast<const char*>(&splats_[order[k + 16]]) + 47);
       const Splat& s = sorted_[k] = splats_[order[k]];
       const int tx0 = s.x0 / kTileSize, tx1 = (s.x1 - 1) / kTileSize;
       const int ty0 = s.y0 / kTileSize, ty1 = (s.y1 - 1) / kTileSize;
