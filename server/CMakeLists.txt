@@ -3,7 +3,7 @@ add_library(splatcast_server STATIC config.cpp daemon.cpp demo.cpp frame_sources
 target_include_directories(splatcast_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(splatcast_server
   PUBLIC splatcast::core
-  PRIVATE splatcast::transport splatcast::pipeline splatcast::encode splatcast::ingest splatcast::osc
+  PRIVATE splatcast::auth splatcast::lifecycle splatcast::transport splatcast::pipeline splatcast::encode splatcast::ingest splatcast::osc
           splatcast::dataset splatcast::arkit splatcast::avatar splatcast::flame splatcast::mapper
           splatcast::render splatcast::scene splatcast::synth splatcast_proto yaml-cpp splatcast_build_flags)
 

@@ -66,9 +66,15 @@ const std::vector<Scalar>& Scalars() {
       Make("server.stall_timeout_ms", "int", "3000", "a client with queued data and no progress this long is dropped", &ServerConfig::stall_timeout_ms, ToInt),
       Make("server.max_queue_bytes", "int", "2097152", "per-client queued video bytes before it skips to the next keyframe", &ServerConfig::max_queue_bytes, ToInt),
       Make("server.max_queued_frames", "int", "6", "per-client queued frames of one stream before it skips to the next keyframe", &ServerConfig::max_queued_frames, ToInt),
+      Make("server.send_buffer_bytes", "int", "262144", "kernel send buffer per WebSocket (SO_SNDBUF; 0 = kernel default): small keeps lag in the server's queue", &ServerConfig::send_buffer_bytes, ToInt),
       Make("server.stats_interval_s", "int", "10", "period of the one-line stats log (0 = off)", &ServerConfig::stats_interval_s, ToInt),
       Make("server.client_stats_interval_s", "int", "2", "period of the Stats message to each client (0 = off)", &ServerConfig::client_stats_interval_s, ToInt),
       Make("server.max_protocol_errors", "int", "20", "bad messages tolerated per connection before it is closed (1008)", &ServerConfig::max_protocol_errors, ToInt),
+      Make("server.max_active_rooms", "int", "0", "rooms with viewers this pod renders at once before /readyz fails (0 = no limit)", &ServerConfig::max_active_rooms, ToInt),
+      Make("server.ready_below", "float", "0.9", "/readyz answers 503 once sessions or active rooms reach this share of their limit", &ServerConfig::ready_below, ToFloat),
+      Make("server.drain_timeout_s", "int", "20", "SIGTERM: at most this long to tell clients, finish recordings and flush queues", &ServerConfig::drain_timeout_s, ToInt),
+      Make("server.token_key_file", "string", "\"\"", "HMAC key for signed room tokens (\"\" = $SPLATCAST_TOKEN_KEY_FILE if set)", &ServerConfig::token_key_file, kStr),
+      Make("server.admin_token_file", "string", "\"\"", "admin token for control actions (\"\" = $SPLATCAST_ADMIN_TOKEN_FILE if set; none = open)", &ServerConfig::admin_token_file, kStr),
       Make("render.fps", "int", "30", "frames per second per avatar (30 or 60 typical)", &ServerConfig::fps, ToInt),
       Make("render.width", "int", "512", "stream width in pixels (even)", &ServerConfig::width, ToInt),
       Make("render.height", "int", "512", "stream height in pixels (even)", &ServerConfig::height, ToInt),
@@ -103,7 +109,8 @@ const std::vector<ConfigKey>& ListKeys() {
       {"ingest.listeners[].senders[].sender", "string", "(required)", "a sender pattern bound to an avatar"},
       {"ingest.listeners[].senders[].avatar", "string", "(required)", "the avatar that sender drives"},
       {"rooms[].id", "string", "(required)", "room name clients join"},
-      {"rooms[].token", "string", "\"\"", "token JoinRoom must carry (\"\" = open)"},
+      {"rooms[].token", "string", "\"\"", "static token JoinRoom may carry (\"\" and no key = open)"},
+      {"rooms[].token_key_file", "string", "\"\"", "HMAC key whose signed tokens open this room (\"\" = server.token_key_file)"},
       {"rooms[].avatars[].id", "string", "(required)", "avatar id, unique in the process"},
       {"rooms[].avatars[].name", "string", "= id", "display name"},
       {"rooms[].avatars[].source", "string", "synthetic", "synthetic (test pattern) or avatar (Gaussian avatar)"},
@@ -122,7 +129,7 @@ Status ParseListener(const YAML::Node& n, const std::string& where, ListenerConf
   if (!n.IsMap()) return Unexpected(Bad("", where, "expected a map"));
   for (auto it = n.begin(); it != n.end(); ++it) {
     std::string k = it->first.as<std::string>();
-    const YAML::Node& v = it->second;
+    YAML::Node v = it->second;  // a copy: it-> yields a temporary proxy
     if (k == "name") out->name = Str(v);
     else if (k == "protocol") out->protocol = Str(v);
     else if (k == "address") out->address = Str(v);
@@ -183,6 +190,7 @@ Status ParseRoom(const YAML::Node& n, const std::string& where, RoomConfig* out)
     std::string k = it->first.as<std::string>();
     if (k == "id") out->id = Str(it->second);
     else if (k == "token") out->token = Str(it->second);
+    else if (k == "token_key_file") out->token_key_file = Str(it->second);
     else if (k == "avatars") {
       if (!it->second.IsSequence()) return Unexpected(Bad("", where + ".avatars", "expected a list"));
       for (size_t i = 0; i < it->second.size(); ++i) {
@@ -231,6 +239,9 @@ Status ServerConfig::Validate() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) return bad("encode.jpeg_quality", "outside 1..100");
   if (bitrate_kbps < 50) return bad("encode.bitrate_kbps", "below 50");
   if (recording_flush_frames < 1) return bad("recording.flush_frames", "below 1");
+  if (max_active_rooms < 0) return bad("server.max_active_rooms", "below 0");
+  if (!(ready_below > 0 && ready_below <= 1)) return bad("server.ready_below", "outside (0, 1]");
+  if (drain_timeout_s < 0 || drain_timeout_s > 3600) return bad("server.drain_timeout_s", "outside 0..3600");
   if (rooms.empty()) return bad("rooms", "no room configured");
   std::set<std::string> room_ids, avatar_ids, listener_names;
   for (size_t r = 0; r < rooms.size(); ++r) {
@@ -267,7 +278,7 @@ Result<ServerConfig> ParseConfig(std::string_view yaml, const std::string& sourc
     if (!root.IsMap()) return Unexpected(ErrorCode::kParse, source + ": top level must be a map");
     for (auto it = root.begin(); it != root.end(); ++it) {
       std::string section = it->first.as<std::string>();
-      const YAML::Node& v = it->second;
+      YAML::Node v = it->second;  // a copy: it-> yields a temporary proxy
       if (section == "rooms") {
         if (!v.IsSequence()) return Unexpected(Bad(source, "rooms", "expected a list"));
         for (size_t i = 0; i < v.size(); ++i) {

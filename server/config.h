@@ -25,7 +25,8 @@ struct AvatarConfig {
 
 struct RoomConfig {
   std::string id;
-  std::string token;  // "" = open room
+  std::string token;           // static token ("" = none)
+  std::string token_key_file;  // HMAC key for signed join tokens ("" = server.token_key_file)
   std::vector<AvatarConfig> avatars;
   bool operator==(const RoomConfig&) const = default;
 };
@@ -59,9 +60,15 @@ struct ServerConfig {
   int stall_timeout_ms = 3000;
   int max_queue_bytes = 2 * 1024 * 1024;
   int max_queued_frames = 6;
+  int send_buffer_bytes = 256 * 1024;
   int stats_interval_s = 10;
   int client_stats_interval_s = 2;
   int max_protocol_errors = 20;
+  int max_active_rooms = 0;
+  float ready_below = 0.9f;
+  int drain_timeout_s = 20;
+  std::string token_key_file;    // "" = $SPLATCAST_TOKEN_KEY_FILE, if set
+  std::string admin_token_file;  // "" = $SPLATCAST_ADMIN_TOKEN_FILE, if set
   // render.*
   int fps = 30;
   int width = 512;

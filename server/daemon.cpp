@@ -11,9 +11,11 @@
 #include <thread>
 
 #include <splatcast/arkit/blendshapes.h>
+#include <splatcast/auth/token.h>
 #include <splatcast/core/log.h>
 #include <splatcast/dataset/sequence.h>
 #include <splatcast/ingest/ingest.h>
+#include <splatcast/lifecycle/lifecycle.h>
 #include <splatcast/osc/mocap.h>
 #include <splatcast/pipeline/avatar_pipeline.h>
 #include <splatcast/transport/websocket_server.h>
@@ -36,11 +38,21 @@ int64_t NowUs() {
       .count();
 }
 
-bool SameToken(const std::string& a, const std::string& b) {
-  // Constant time in the length of the expected token.
-  unsigned diff = unsigned(a.size() ^ b.size());
-  for (size_t i = 0; i < b.size(); ++i) diff |= unsigned(uint8_t(b[i]) ^ uint8_t(i < a.size() ? a[i] : 0));
-  return diff == 0;
+// A key or token file named by a config key, or else by an environment variable ("" = none).
+std::string KeyPath(const std::string& configured, const char* env) {
+  if (!configured.empty()) return configured;
+  const char* e = std::getenv(env);
+  return e ? e : "";
+}
+
+Result<std::vector<uint8_t>> LoadSecret(const std::string& path, const std::string& what) {
+  auto key = auth::LoadKeyFile(path);
+  if (!key) return Unexpected(key.error().WithContext(what));
+  if (key->size() < auth::kMinKeyBytes) {
+    return Unexpected(ErrorCode::kInvalidArgument, what + ": " + path + " holds " + std::to_string(key->size()) +
+                                                       " bytes, at least " + std::to_string(auth::kMinKeyBytes) + " needed");
+  }
+  return key;
 }
 
 struct AvatarState {
@@ -72,7 +84,8 @@ struct StreamState {
 };
 
 struct RoomState {
-  RoomConfig config;
+  RoomConfig config;                  // token may change on reload (under Daemon::mutex_)
+  std::vector<uint8_t> token_key;     // signed join tokens; empty = none (under Daemon::mutex_)
   std::vector<AvatarState*> avatars;
   std::map<SessionId, std::string> viewers;  // id -> name
 };
@@ -84,6 +97,7 @@ struct SessionState {
   std::set<uint32_t> subscriptions;
   int protocol_errors = 0;
   int bad_tokens = 0;
+  bool admin = false;  // may use control actions (no admin token configured, or it was given)
   int64_t rtt_us = 0;
   uint32_t last_ack = 0;
 };
@@ -169,6 +183,10 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       a->pipeline->SetView(view);
       if (!a->config.idle.empty()) SPLATCAST_RETURN_IF_ERROR(StartIdle(*a));
     }
+    auto secrets = LoadSecrets(config_);
+    if (!secrets) return Unexpected(secrets.error());
+    ApplySecrets(config_, std::move(*secrets));
+    applied_ = config_;
     // Transport last: nobody connects before everything it could ask for exists.
     transport::ServerOptions so;
     so.bind_address = config_.bind;
@@ -181,12 +199,188 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
     so.stall_timeout_ms = config_.stall_timeout_ms;
     so.max_queue_bytes = size_t(config_.max_queue_bytes);
     so.max_queued_frames = config_.max_queued_frames;
+    so.socket_send_buffer_bytes = config_.send_buffer_bytes;
     auto server = transport::WebSocketServer::Start(so, this);
     if (!server) return Unexpected(server.error());
     server_ = std::move(*server);
     ready_.store(true);
     housekeeping_ = std::thread([this] { Housekeeping(); });
     return Ok();
+  }
+
+  // ---------------------------------------------------------------- keys, draining, reload
+  // The admin token and every room's signing key, read from files (config or environment).
+  struct Secrets {
+    std::vector<uint8_t> admin_token;
+    std::map<std::string, std::vector<uint8_t>> room_keys;  // room id -> HMAC key
+  };
+
+  static Result<Secrets> LoadSecrets(const ServerConfig& c) {
+    Secrets out;
+    if (std::string path = KeyPath(c.admin_token_file, "SPLATCAST_ADMIN_TOKEN_FILE"); !path.empty()) {
+      auto t = LoadSecret(path, "server.admin_token_file");
+      if (!t) return Unexpected(t.error());
+      out.admin_token = std::move(*t);
+    }
+    std::vector<uint8_t> shared;
+    if (std::string path = KeyPath(c.token_key_file, "SPLATCAST_TOKEN_KEY_FILE"); !path.empty()) {
+      auto k = LoadSecret(path, "server.token_key_file");
+      if (!k) return Unexpected(k.error());
+      shared = std::move(*k);
+    }
+    for (const auto& r : c.rooms) {
+      if (r.token_key_file.empty()) {
+        if (!shared.empty()) out.room_keys[r.id] = shared;
+        continue;
+      }
+      auto k = LoadSecret(r.token_key_file, "rooms '" + r.id + "' token_key_file");
+      if (!k) return Unexpected(k.error());
+      out.room_keys[r.id] = std::move(*k);
+    }
+    return out;
+  }
+
+  void ApplySecrets(const ServerConfig& c, Secrets secrets) {
+    std::lock_guard lock(mutex_);
+    admin_token_ = std::move(secrets.admin_token);
+    for (const auto& rc : c.rooms) {
+      auto it = rooms_.find(rc.id);
+      if (it == rooms_.end()) continue;
+      it->second->config.token = rc.token;
+      it->second->token_key = std::move(secrets.room_keys[rc.id]);
+    }
+  }
+
+  lifecycle::CapacityLimits Limits() const {
+    return {config_.max_sessions, config_.max_active_rooms, double(config_.ready_below)};
+  }
+
+  lifecycle::Load CurrentLoad() {
+    lifecycle::Load load;
+    load.sessions = int(server_->Counters().sessions_open);
+    std::lock_guard lock(mutex_);
+    for (const auto& [rid, r] : rooms_) load.active_rooms += r->viewers.empty() ? 0 : 1;
+    return load;
+  }
+
+  bool Drain() override {
+    lifecycle::DrainSteps steps;
+    steps.stop_accepting = [this] { server_->StopAccepting(); };
+    steps.notify_clients = [this] {
+      std::vector<SessionId> ids;
+      {
+        std::lock_guard lock(mutex_);
+        for (const auto& [id, s] : sessions_) ids.push_back(id);
+      }
+      v1::ServerMessage m;
+      m.mutable_error()->set_code(v1::Error::CODE_SHUTTING_DOWN);
+      m.mutable_error()->set_message("the server is shutting down; reconnect to continue");
+      SendToIds(ids, m);
+      for (SessionId id : ids) server_->Close(id, 1001, "server shutting down");  // after the error
+    };
+    steps.finish_recordings = [this] {
+      for (auto& [id, a] : avatars_) {
+        std::lock_guard lock(a->rec_mutex);
+        if (!a->recorder) continue;
+        std::string path = a->recorder->path().string();
+        int64_t frames = int64_t(a->recorder->frames_written());
+        Status st = a->recorder->Close();
+        a->recorder.reset();
+        if (st) {
+          SPLATCAST_LOG_INFO("server", "recording of '{}' finished: {} frames in {}", id, frames, path);
+        } else {
+          SPLATCAST_LOG_ERROR("server", "recording of '{}' could not be finished: {}", id, st.error().ToString());
+        }
+      }
+    };
+    steps.idle = [this] { return server_->Counters().sessions_open == 0; };
+    SPLATCAST_LOG_INFO("server", "draining: refusing new connections, telling {} clients, finishing recordings",
+                       server_->Counters().sessions_open);
+    auto report = drainer_.Run(steps, std::chrono::seconds(config_.drain_timeout_s));
+    SPLATCAST_LOG_INFO("server", "drained in {} ms{}", report.took.count(),
+                       report.reached_idle ? "" : " (server.drain_timeout_s reached; the rest are cut off)");
+    return report.reached_idle;
+  }
+
+  Status Reload(const ServerConfig& fresh) override {
+    SPLATCAST_RETURN_IF_ERROR(fresh.Validate());
+    auto secrets = LoadSecrets(fresh);
+    if (!secrets) return Unexpected(secrets.error().WithContext("reload"));
+    // Avatar sources first: files may have changed in place, so every Gaussian avatar is rebuilt.
+    int rebuilt = 0;
+    std::vector<std::string> failed;
+    for (const auto& rc : fresh.rooms) {
+      for (const auto& ac : rc.avatars) {
+        auto it = avatars_.find(ac.id);
+        if (it == avatars_.end() || (ac.source == "synthetic" && it->second->config.source == "synthetic")) continue;
+        auto source = MakeFrameSource(ac, fresh);
+        if (!source) {
+          SPLATCAST_LOG_ERROR("server", "reload: avatar '{}' keeps its current source: {}", ac.id, source.error().ToString());
+          failed.push_back(ac.id);
+          continue;
+        }
+        it->second->pipeline->ReplaceSource(std::move(*source));
+        ++rebuilt;
+      }
+    }
+    ApplySecrets(fresh, std::move(*secrets));
+    int rebound = ingest_ ? ApplyBindings(fresh) : 0;
+    if (!SameUnreloadable(applied_, fresh)) {
+      SPLATCAST_LOG_WARN("server", "reload: settings other than avatar files, mappers, tokens, keys and mocap bindings "
+                                   "changed; they apply after a restart");
+    }
+    applied_ = fresh;
+    SPLATCAST_LOG_INFO("server", "reload: {} avatar sources rebuilt, {} listener bindings changed, tokens and keys applied",
+                       rebuilt, rebound);
+    if (!failed.empty()) {
+      return Unexpected(ErrorCode::kUnavailable, "reload: " + std::to_string(failed.size()) + " avatar(s) kept their old source");
+    }
+    return Ok();
+  }
+
+  // Mocap routing from `fresh` for listeners that exist; returns how many bindings changed.
+  int ApplyBindings(const ServerConfig& fresh) {
+    int changed = 0;
+    for (const auto& nl : fresh.listeners) {
+      auto old = std::find_if(applied_.listeners.begin(), applied_.listeners.end(), [&](const auto& l) { return l.name == nl.name; });
+      if (old == applied_.listeners.end()) continue;  // a new listener needs a restart
+      auto log_error = [&](const Status& st) {
+        if (!st) SPLATCAST_LOG_ERROR("server", "reload: listener '{}': {}", nl.name, st.error().ToString());
+        changed += st ? 1 : 0;
+      };
+      if (old->avatar != nl.avatar) log_error(ingest_->BindAvatar(nl.name, nl.avatar));
+      if (old->allowed_senders != nl.allowed_senders) log_error(ingest_->SetAllowedSenders(nl.name, nl.allowed_senders));
+      for (const auto& s : old->senders) {
+        bool kept = std::any_of(nl.senders.begin(), nl.senders.end(), [&](const auto& n) { return n.sender == s.sender; });
+        if (!kept) log_error(ingest_->BindSender(nl.name, s.sender, ""));
+      }
+      for (const auto& s : nl.senders) {
+        if (std::find(old->senders.begin(), old->senders.end(), s) == old->senders.end()) {
+          log_error(ingest_->BindSender(nl.name, s.sender, s.avatar));
+        }
+      }
+    }
+    return changed;
+  }
+
+  // Whether two configurations agree on everything Reload cannot apply.
+  static bool SameUnreloadable(ServerConfig a, ServerConfig b) {
+    for (ServerConfig* c : {&a, &b}) {
+      c->token_key_file.clear();
+      c->admin_token_file.clear();
+      c->log_level.clear();
+      for (auto& r : c->rooms) {
+        r.token.clear();
+        r.token_key_file.clear();
+        for (auto& av : r.avatars) av.avatar_dir = av.model = av.mapper = "";
+      }
+      for (auto& l : c->listeners) {
+        l.avatar.clear();
+        l.allowed_senders.clear();
+        l.senders.clear();
+      }
+    }
+    return a == b;
   }
 
   int port() const override { return server_ ? server_->port() : 0; }
@@ -258,6 +452,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   // Returns an error message, or "" on success. Caller holds no locks.
   std::string StartRecording(AvatarState& a, std::string* path_out) {
     if (!config_.recording_enabled) return "recording is disabled (recording.enabled)";
+    if (drainer_.draining()) return "the server is shutting down";
     std::error_code ec;
     fs::create_directories(config_.recording_dir, ec);
     char stamp[32];
@@ -331,14 +526,19 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       return r;
     }
     if (path == "/readyz") {
-      bool ready = ready_.load() && !failed_.load();
+      // Ready while this pod can take another room: started, healthy, not draining, not full.
+      bool draining = drainer_.draining();
+      lifecycle::Load load = CurrentLoad();
+      bool ready = ready_.load() && !failed_.load() && lifecycle::CanAcceptRoom(Limits(), load, draining);
       r.status = ready ? 200 : 503;
-      r.body = ready ? "ready\n" : "not ready\n";
+      r.body = ready ? "ready\n"
+                     : draining ? "not ready: draining\n"
+                                : fmt::format("not ready: {:.2f} of capacity used\n", lifecycle::UsedRatio(Limits(), load));
       return r;
     }
     if (path == "/metrics") {
       r.content_type = "text/plain; version=0.0.4; charset=utf-8";
-      r.body = Metrics();
+      r.body = Metrics() + lifecycle::CapacityMetrics(Limits(), CurrentLoad(), drainer_.draining());
       return r;
     }
     return std::nullopt;
@@ -366,7 +566,9 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       case v1::ClientMessage::kSubscribe: return HandleSubscribe(id, rid, m.subscribe().stream_id(), true);
       case v1::ClientMessage::kUnsubscribe: return HandleSubscribe(id, rid, m.unsubscribe().stream_id(), false);
       case v1::ClientMessage::kSetCamera: return HandleCamera(id, rid, m.set_camera());
-      case v1::ClientMessage::kSetBlendshapes: return HandleBlendshapes(id, rid, m.set_blendshapes());
+      case v1::ClientMessage::kSetBlendshapes:
+        if (!RequireAdmin(id, rid, "set_blendshapes")) return;
+        return HandleBlendshapes(id, rid, m.set_blendshapes());
       case v1::ClientMessage::kRequestKeyframe: {
         uint32_t s = m.request_keyframe().stream_id();
         bool ok;
@@ -378,10 +580,18 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
         OnKeyframeNeeded(s);
         return;
       }
-      case v1::ClientMessage::kStartRecording: return HandleRecording(id, rid, m.start_recording().avatar_id(), true);
-      case v1::ClientMessage::kStopRecording: return HandleRecording(id, rid, m.stop_recording().avatar_id(), false);
-      case v1::ClientMessage::kStartReplay: return HandleReplay(id, rid, m.start_replay());
+      case v1::ClientMessage::kStartRecording:
+        if (!RequireAdmin(id, rid, "start_recording")) return;
+        return HandleRecording(id, rid, m.start_recording().avatar_id(), true);
+      case v1::ClientMessage::kStopRecording:
+        if (!RequireAdmin(id, rid, "stop_recording")) return;
+        return HandleRecording(id, rid, m.stop_recording().avatar_id(), false);
+      case v1::ClientMessage::kStartReplay:
+        if (!RequireAdmin(id, rid, "start_replay")) return;
+        return HandleReplay(id, rid, m.start_replay());
+      case v1::ClientMessage::kBindSource: return HandleBindSource(id, rid, m.bind_source());
       case v1::ClientMessage::kStopReplay: {
+        if (!RequireAdmin(id, rid, "stop_replay")) return;
         AvatarState* a = AvatarInSessionRoom(id, m.stop_replay().avatar_id());
         if (!a) return ProtocolError(id, rid, v1::Error::CODE_UNKNOWN_AVATAR, "stop_replay: avatar '" + m.stop_replay().avatar_id() + "' is not in your room", "avatar");
         std::unique_ptr<Replayer> old;
@@ -592,11 +802,19 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
         ++protocol_errors_["unknown_room"];
         close = ++s.protocol_errors > config_.max_protocol_errors;
         SendError(id, rid, v1::Error::CODE_UNKNOWN_ROOM, "join_room: no room '" + j.room().substr(0, 64) + "'");
-      } else if (!SameToken(j.token(), rit->second->config.token)) {
+      } else if (std::string why = JoinRefusalLocked(*rit->second, j.token()); !why.empty()) {
         ++protocol_errors_["bad_token"];
         close = ++s.bad_tokens > 5;
-        SendError(id, rid, v1::Error::CODE_PERMISSION_DENIED, "join_room: bad token for room '" + j.room() + "'");
+        SPLATCAST_LOG_INFO("server", "join to room '{}' from {} refused: {}", j.room(), s.peer, why);  // never the token
+        SendError(id, rid, v1::Error::CODE_PERMISSION_DENIED, "join_room: room '" + j.room() + "': " + why);
+      } else if (!j.admin_token().empty() && !admin_token_.empty() &&
+                 !auth::ConstantTimeEqual(j.admin_token(), std::string_view(reinterpret_cast<const char*>(admin_token_.data()), admin_token_.size()))) {
+        ++protocol_errors_["bad_admin_token"];
+        close = ++s.bad_tokens > 5;
+        SPLATCAST_LOG_INFO("server", "join to room '{}' from {} refused: wrong admin token", j.room(), s.peer);
+        SendError(id, rid, v1::Error::CODE_PERMISSION_DENIED, "join_room: wrong admin token");
       } else {
+        s.admin = admin_token_.empty() || !j.admin_token().empty();
         LeaveRoomLocked(id, s);
         RoomState& room = *rit->second;
         s.room = room.config.id;
@@ -617,6 +835,51 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       }
     }
     if (close && server_) server_->Close(id, 1008, "too many failed joins");
+  }
+
+  // "" when `token` opens the room, else why not (never quoting the token). A room opens with
+  // its static token or a valid signed token; one with neither configured is open.
+  std::string JoinRefusalLocked(const RoomState& room, const std::string& token) const {
+    bool has_static = !room.config.token.empty();
+    bool has_key = !room.token_key.empty();
+    if (!has_static && !has_key) return "";
+    if (token.empty()) return "this room needs a token";
+    if (has_static && auth::ConstantTimeEqual(token, room.config.token)) return "";
+    if (!has_key) return "bad token";
+    auto claims = auth::VerifyToken(room.token_key, token, room.config.id, auth::UnixNow());
+    return claims ? "" : claims.error().message;
+  }
+
+  // Control actions need the admin token when one is configured.
+  bool RequireAdmin(SessionId id, uint32_t rid, const std::string& action) {
+    bool ok;
+    {
+      std::lock_guard lock(mutex_);
+      auto it = sessions_.find(id);
+      ok = admin_token_.empty() || (it != sessions_.end() && it->second.admin);
+    }
+    if (!ok) ProtocolError(id, rid, v1::Error::CODE_PERMISSION_DENIED, action + ": needs the admin token (JoinRoom.admin_token)", "not_admin");
+    return ok;
+  }
+
+  void HandleBindSource(SessionId id, uint32_t rid, const v1::BindSource& b) {
+    if (!RequireAdmin(id, rid, "bind_source")) return;
+    if (!ingest_) return SendError(id, rid, v1::Error::CODE_UNAVAILABLE, "bind_source: no mocap listeners configured");
+    if (!b.avatar_id().empty() && !avatars_.count(b.avatar_id())) {
+      return ProtocolError(id, rid, v1::Error::CODE_UNKNOWN_AVATAR, "bind_source: no avatar '" + b.avatar_id().substr(0, 64) + "'", "avatar");
+    }
+    Status st = b.sender().empty() ? ingest_->BindAvatar(b.listener(), b.avatar_id())
+                                   : ingest_->BindSender(b.listener(), b.sender(), b.avatar_id());
+    if (!st) return ProtocolError(id, rid, v1::Error::CODE_INVALID_ARGUMENT, "bind_source: " + st.error().message, "argument");
+    SPLATCAST_LOG_INFO("server", "listener '{}'{} now drives {}", b.listener(), b.sender().empty() ? "" : " sender " + b.sender(),
+                       b.avatar_id().empty() ? "nothing" : "'" + b.avatar_id() + "'");
+    v1::ServerMessage m;
+    m.set_request_id(rid);
+    auto* r = m.mutable_source_bound();
+    r->set_listener(b.listener());
+    r->set_sender(b.sender());
+    r->set_avatar_id(b.avatar_id());
+    SendTo(id, m);
   }
 
   void HandleSubscribe(SessionId id, uint32_t rid, uint32_t stream_id, bool subscribe) {
@@ -980,6 +1243,10 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   std::map<std::string, uint64_t> protocol_errors_;
   std::mutex fps_mutex_;
   std::map<std::string, std::tuple<int64_t, uint64_t, double>> fps_;
+
+  std::vector<uint8_t> admin_token_;  // under mutex_; empty = control actions are open
+  ServerConfig applied_;              // the configuration last applied (main thread: Init, Reload)
+  lifecycle::Drainer drainer_;
 
   std::atomic<bool> ready_{false};
   std::atomic<bool> failed_{false};

@@ -23,6 +23,13 @@ class Daemon {
   virtual int port() const = 0;
   virtual bool tls() const = 0;
   virtual void LogStats() = 0;
+  // SIGTERM: stop accepting, tell clients, finish recordings, wait for queues to flush, at most
+  // server.drain_timeout_s. Returns true when every client was gone before the deadline.
+  virtual bool Drain() = 0;
+  // SIGHUP: rebuilds every Gaussian avatar's source (avatar files, FLAME model, mapper) and
+  // applies new tokens, keys and mocap bindings from `fresh`, without dropping viewers. Changes
+  // that need a restart (rooms, avatars, ports, sizes) are logged and left as they were.
+  virtual Status Reload(const ServerConfig& fresh) = 0;
   // Set when a component failed at run time (the main loop exits with the runtime code).
   virtual bool Failed() const = 0;
 };

@@ -1,6 +1,10 @@
 // splatcastd: the streaming daemon. See docs/configuration.md for every key and docs/protocol.md
 // for the WebSocket protocol.
 //
+// Signals: SIGTERM/SIGINT drain (refuse new connections, tell clients, finish recordings, flush,
+// at most server.drain_timeout_s) and exit 0; SIGHUP reloads avatars, mappers, tokens, keys and
+// mocap bindings from the same configuration sources without dropping viewers.
+//
 // Exit codes: 0 clean shutdown (SIGINT/SIGTERM), 1 runtime failure, 2 bad command line,
 // 3 invalid configuration, 4 startup failure (port in use, model or avatar missing, ...).
 #include <csignal>
@@ -18,51 +22,34 @@
 
 namespace {
 
+using namespace splatcast;
+
 constexpr int kExitOk = 0;
 constexpr int kExitRuntime = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitConfig = 3;
 constexpr int kExitStartup = 4;
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace splatcast;
-  CLI::App app{"splatcastd: animates Gaussian head avatars from phone mocap and streams H.264 over WebSocket"};
-  std::string config_path, ready_file, bind, static_dir, log_level;
+// What the command line says about the configuration; evaluated again on SIGHUP.
+struct ConfigInputs {
+  std::string config_path;
+  bool demo = false;
   std::vector<std::string> overrides;
-  bool demo = false, print_config = false;
-  int port = -1, fps = 0;
-  app.add_option("-c,--config", config_path, "YAML configuration file (docs/configuration.md)");
-  app.add_flag("--demo", demo, "built-in demo: procedural head avatar, idle animation, all four mocap listeners");
-  app.add_option("--set", overrides, "override a scalar key, e.g. --set render.fps=60 (repeatable)");
-  app.add_option("-p,--port", port, "server.port");
-  app.add_option("--bind", bind, "server.bind");
-  app.add_option("--static-dir", static_dir, "server.static_dir");
-  app.add_option("--fps", fps, "render.fps");
-  app.add_option("--log-level", log_level, "log.level: debug, info, warn, error, off");
-  app.add_option("--ready-file", ready_file, "write 'port=N' here once serving (for scripts and tests)");
-  app.add_flag("--print-config", print_config, "print the effective configuration and exit");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    int rc = app.exit(e);
-    return rc == 0 ? kExitOk : kExitUsage;
-  }
-  if (config_path.empty() && !demo) {
-    std::fprintf(stderr, "error: give --config FILE or --demo\n");
-    return kExitUsage;
-  }
+  int port = -1;
+  int fps = 0;
+  std::string bind, static_dir, log_level;
+};
 
+// The file (or the demo), then --set overrides, then the dedicated flags; demo assets prepared
+// and the result validated. On failure *exit_code says which kind it was.
+Result<server::ServerConfig> EffectiveConfig(const ConfigInputs& in, int* exit_code) {
+  *exit_code = kExitConfig;
   server::ServerConfig config;
-  if (!config_path.empty()) {
-    auto loaded = server::LoadConfig(config_path);
-    if (!loaded) {
-      std::fprintf(stderr, "error: %s\n", loaded.error().ToString().c_str());
-      return kExitConfig;
-    }
+  if (!in.config_path.empty()) {
+    auto loaded = server::LoadConfig(in.config_path);
+    if (!loaded) return Unexpected(loaded.error());
     config = std::move(*loaded);
-    if (demo && config.rooms.empty()) {
+    if (in.demo && config.rooms.empty()) {
       auto d = server::DemoConfig();
       config.rooms = d.rooms;
       if (config.listeners.empty()) config.listeners = d.listeners;
@@ -70,29 +57,60 @@ int main(int argc, char** argv) {
   } else {
     config = server::DemoConfig();
   }
-  for (const auto& o : overrides) {
-    if (auto st = server::ApplyOverride(&config, o); !st) {
-      std::fprintf(stderr, "error: %s\n", st.error().ToString().c_str());
-      return kExitConfig;
+  for (const auto& o : in.overrides) SPLATCAST_RETURN_IF_ERROR(server::ApplyOverride(&config, o));
+  if (in.port >= 0) config.port = in.port;
+  if (!in.bind.empty()) config.bind = in.bind;
+  if (!in.static_dir.empty()) config.static_dir = in.static_dir;
+  if (in.fps > 0) config.fps = in.fps;
+  if (!in.log_level.empty()) config.log_level = in.log_level;
+  if (in.demo) {
+    if (auto st = server::PrepareDemo(&config); !st) {
+      *exit_code = kExitStartup;
+      return Unexpected(st.error().WithContext("demo"));
     }
   }
-  if (port >= 0) config.port = port;
-  if (!bind.empty()) config.bind = bind;
-  if (!static_dir.empty()) config.static_dir = static_dir;
-  if (fps > 0) config.fps = fps;
-  if (!log_level.empty()) config.log_level = log_level;
+  SPLATCAST_RETURN_IF_ERROR(config.Validate());
+  return config;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"splatcastd: animates Gaussian head avatars from phone mocap and streams H.264 over WebSocket"};
+  ConfigInputs in;
+  std::string ready_file;
+  bool print_config = false;
+  app.add_option("-c,--config", in.config_path, "YAML configuration file (docs/configuration.md)");
+  app.add_flag("--demo", in.demo, "built-in demo: procedural head avatar, idle animation, all four mocap listeners");
+  app.add_option("--set", in.overrides, "override a scalar key, e.g. --set render.fps=60 (repeatable)");
+  app.add_option("-p,--port", in.port, "server.port");
+  app.add_option("--bind", in.bind, "server.bind");
+  app.add_option("--static-dir", in.static_dir, "server.static_dir");
+  app.add_option("--fps", in.fps, "render.fps");
+  app.add_option("--log-level", in.log_level, "log.level: debug, info, warn, error, off");
+  app.add_option("--ready-file", ready_file, "write 'port=N' here once serving (for scripts and tests)");
+  app.add_flag("--print-config", print_config, "print the effective configuration and exit");
+  app.footer("Signals: SIGTERM/SIGINT drain and exit 0; SIGHUP reloads avatars, mappers, tokens and bindings.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+  if (in.config_path.empty() && !in.demo) {
+    std::fprintf(stderr, "error: give --config FILE or --demo\n");
+    return kExitUsage;
+  }
+
+  int config_error = kExitOk;
+  auto effective = EffectiveConfig(in, &config_error);
+  if (!effective) {
+    std::fprintf(stderr, "error: %s\n", effective.error().ToString().c_str());
+    return config_error;
+  }
+  server::ServerConfig config = std::move(*effective);
   if (!log::SetLevel(config.log_level)) {
     std::fprintf(stderr, "error: log.level: unknown level '%s'\n", config.log_level.c_str());
-    return kExitConfig;
-  }
-  if (demo) {
-    if (auto st = server::PrepareDemo(&config); !st) {
-      std::fprintf(stderr, "error: demo: %s\n", st.error().ToString().c_str());
-      return kExitStartup;
-    }
-  }
-  if (auto st = config.Validate(); !st) {
-    std::fprintf(stderr, "error: %s\n", st.error().ToString().c_str());
     return kExitConfig;
   }
   if (print_config) {
@@ -110,7 +128,7 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
 
   SPLATCAST_LOG_INFO("server", "{}", server::Describe(config));
-  auto daemon = server::Daemon::Start(config, server::DaemonOptions{demo});
+  auto daemon = server::Daemon::Start(config, server::DaemonOptions{in.demo});
   if (!daemon) {
     SPLATCAST_LOG_ERROR("server", "startup failed: {}", daemon.error().ToString());
     return daemon.error().code == ErrorCode::kInvalidArgument ? kExitConfig : kExitStartup;
@@ -120,7 +138,7 @@ int main(int argc, char** argv) {
   std::string host = (config.bind == "0.0.0.0" || config.bind.empty()) ? "localhost" : config.bind;
   SPLATCAST_LOG_INFO("server", "serving on {}://{}:{}/ (WebSocket protocol splatcast.v1, /metrics, /healthz)",
                      scheme, host, actual_port);
-  if (demo) server::PrintDemoBanner(config, actual_port, (*daemon)->tls());
+  if (in.demo) server::PrintDemoBanner(config, actual_port, (*daemon)->tls());
   if (!ready_file.empty()) {
     std::ofstream(ready_file) << "port=" << actual_port << "\n";
   }
@@ -130,11 +148,17 @@ int main(int argc, char** argv) {
     timespec timeout{0, 200'000'000};
     int sig = sigtimedwait(&signals, nullptr, &timeout);
     if (sig == SIGHUP) {
+      SPLATCAST_LOG_INFO("server", "SIGHUP: reloading");
+      int unused = 0;
+      auto fresh = EffectiveConfig(in, &unused);
+      Status st = fresh ? (*daemon)->Reload(*fresh) : Status(Unexpected(fresh.error()));
+      if (!st) SPLATCAST_LOG_ERROR("server", "reload: {}", st.error().ToString());
       (*daemon)->LogStats();
       continue;
     }
     if (sig == SIGINT || sig == SIGTERM) {
       SPLATCAST_LOG_INFO("server", "signal {}: shutting down", sig);
+      (*daemon)->Drain();
       break;
     }
     if ((*daemon)->Failed()) {

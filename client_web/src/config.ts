@@ -2,11 +2,14 @@
 // WebSocket endpoint on the same port, so by default the socket goes back to the page's host.
 export const WS_PATH = '/'; // docs/protocol.md: ws://HOST:PORT/
 
-export function webSocketUrl(loc: Location = window.location): string {
+// The room goes into the query string so an Ingress that hashes on it sends every viewer of a
+// room to the same server (docs/deployment.md); the server ignores it.
+export function webSocketUrl(loc: Location = window.location, room = ''): string {
   const override = new URLSearchParams(loc.search).get('ws');
   if (override) return override;
   const scheme = loc.protocol === 'https:' ? 'wss:' : 'ws:';
-  return `${scheme}//${loc.host}${WS_PATH}`;
+  const query = room ? `?room=${encodeURIComponent(room)}` : '';
+  return `${scheme}//${loc.host}${WS_PATH}${query}`;
 }
 
 export interface Route {
@@ -14,6 +17,7 @@ export interface Route {
   room: string;
   avatar: string | null; // focused avatar, or null for the grid
   token: string;
+  admin: string; // admin token for control actions, when the server has one
   name: string;
   codec: 'auto' | 'jpeg';
 }
@@ -28,6 +32,7 @@ export function parseRoute(hash: string): Route {
   const parts = path.split('/').filter(Boolean).map((p) => decodeURIComponent(p));
   const base = {
     token: q.get('token') ?? '',
+    admin: q.get('admin') ?? '',
     name: q.get('name') ?? '',
     codec: q.get('codec') === 'jpeg' ? ('jpeg' as const) : ('auto' as const),
   };
@@ -41,6 +46,7 @@ export function routeHash(r: Pick<Route, 'room' | 'avatar' | 'token'> & Partial<
   const path = ['room', r.room, ...(r.avatar ? [r.avatar] : [])].map(encodeURIComponent).join('/');
   const q = new URLSearchParams();
   if (r.token) q.set('token', r.token);
+  if (r.admin) q.set('admin', r.admin);
   if (r.name) q.set('name', r.name);
   if (r.codec === 'jpeg') q.set('codec', 'jpeg');
   const qs = q.toString();

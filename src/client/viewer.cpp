@@ -11,7 +11,7 @@ int64_t SteadyNowUs() {
 }
 
 Result<std::unique_ptr<Viewer>> Viewer::Connect(const ViewerOptions& options) {
-  auto ws = WebSocketClient::Connect(options.host, options.port, "/", "splatcast.v1", options.timeout_ms,
+  auto ws = WebSocketClient::Connect(options.host, options.port, options.path, "splatcast.v1", options.timeout_ms,
                                      options.recv_buffer_bytes);
   if (!ws) return Unexpected(ws.error());
   std::unique_ptr<Viewer> v(new Viewer());
@@ -36,6 +36,7 @@ Result<v1::RoomState> Viewer::Join(const std::string& room, const std::string& t
   j->set_token(token);
   j->set_name(options_.name);
   j->set_auto_subscribe(auto_subscribe);
+  j->set_admin_token(options_.admin_token);
   size_t errors_before = errors_.size();
   SPLATCAST_RETURN_IF_ERROR(Send(m));
   int64_t deadline = SteadyNowUs() + int64_t(options_.timeout_ms) * 1000;

@@ -103,6 +103,14 @@ bool AvatarPipeline::HasOverride() const {
   return override_.has_value();
 }
 
+void AvatarPipeline::ReplaceSource(std::unique_ptr<FrameSource> source) {
+  if (!source) return;
+  std::unique_ptr<FrameSource> unused;
+  std::lock_guard lock(mutex_);
+  unused = std::move(next_source_);  // a reload not yet picked up is superseded
+  next_source_ = std::move(source);
+}
+
 std::string AvatarPipeline::CodecString(uint32_t stream_id) const {
   for (const auto& s : streams_) {
     if (s->id == stream_id) return s->encoder->CodecString();
@@ -185,8 +193,13 @@ void AvatarPipeline::RenderAndEncode(const arkit::BlendshapeFrame& mocap, bool f
   int64_t start = NowUs();
   arkit::BlendshapeFrame frame = mocap;
   ViewParams view;
+  std::unique_ptr<FrameSource> retired;  // destroyed after the lock, on this thread
   {
     std::lock_guard lock(mutex_);
+    if (next_source_) {
+      retired = std::move(source_);
+      source_ = std::move(next_source_);
+    }
     view = view_;
     if (override_) {
       frame = *override_;

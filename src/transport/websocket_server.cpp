@@ -1,6 +1,7 @@
 #include <splatcast/transport/websocket_server.h>
 
 #include <libwebsockets.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <atomic>
@@ -26,6 +27,9 @@ Status ServerOptions::Validate() const {
   if (max_queued_frames < 1) return bad("max_queued_frames below 1");
   if (max_queued_control < 8) return bad("max_queued_control below 8");
   if (stall_timeout_ms < 100) return bad("stall_timeout_ms below 100");
+  if (socket_send_buffer_bytes != 0 && (socket_send_buffer_bytes < 4096 || socket_send_buffer_bytes > (64 << 20))) {
+    return bad("socket_send_buffer_bytes outside 4 KiB..64 MiB (or 0)");
+  }
   if (max_sessions < 1) return bad("max_sessions below 1");
   if (idle_ping_s < 1 || idle_ping_s > 3600) return bad("idle_ping_s outside 1..3600");
   return Ok();
@@ -247,6 +251,8 @@ class LwsServer final : public WebSocketServer {
     lws_cancel_service(context_);
   }
 
+  void StopAccepting() override { accepting_.store(false); }
+
   ServerCounters Counters() const override {
     std::lock_guard lock(mutex_);
     ServerCounters c = counters_;
@@ -358,6 +364,13 @@ class LwsServer final : public WebSocketServer {
     SessionId id;
     {
       std::lock_guard lock(mutex_);
+      if (!accepting_.load()) {
+        ++counters_.sessions_rejected;
+        pss->id = 0;
+        static const char kReason[] = "server shutting down";
+        lws_close_reason(wsi, LWS_CLOSE_STATUS_GOINGAWAY, (unsigned char*)kReason, sizeof(kReason) - 1);
+        return -1;
+      }
       if (int(sessions_.size()) >= options_.max_sessions) {
         ++counters_.sessions_rejected;
         pss->id = 0;
@@ -372,6 +385,10 @@ class LwsServer final : public WebSocketServer {
       ++counters_.sessions_total;
     }
     pss->id = id;
+    if (options_.socket_send_buffer_bytes > 0) {
+      int bytes = options_.socket_send_buffer_bytes;
+      setsockopt(lws_get_socket_fd(wsi), SOL_SOCKET, SO_SNDBUF, &bytes, sizeof(bytes));
+    }
     handler_->OnOpen(id, peer);
     return 0;
   }
@@ -599,6 +616,7 @@ class LwsServer final : public WebSocketServer {
   SessionId next_id_ = 0;
   std::vector<uint8_t> scratch_;  // service thread only
   std::atomic<bool> stopping_{false};
+  std::atomic<bool> accepting_{true};
   std::thread thread_;
   std::thread watchdog_;
 };

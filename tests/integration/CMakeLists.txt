@@ -1,6 +1,7 @@
 # End-to-end tests: splatcastd as a real process on loopback, mocap in, H.264 out.
 add_library(splatcast_integration_support STATIC server_process.cpp)
-target_link_libraries(splatcast_integration_support PUBLIC splatcast::core splatcast_test_support PRIVATE splatcast_build_flags)
+target_link_libraries(splatcast_integration_support PUBLIC splatcast::core splatcast_test_support
+  PRIVATE splatcast::arkit splatcast::dataset splatcast_build_flags)
 
 splatcast_add_test(NAME server_integration_test
   SOURCES server_integration_test.cpp
@@ -12,3 +13,15 @@ splatcast_add_test(NAME config_docs_test
   SOURCES config_docs_test.cpp
   DEPS splatcast_server
   LABELS unit)
+
+splatcast_add_test(NAME server_lifecycle_test
+  SOURCES server_lifecycle_test.cpp
+  DEPS splatcast_integration_support splatcast::client splatcast::dataset splatcast::auth
+  LABELS integration)
+add_dependencies(server_lifecycle_test splatcastd splatcast)
+
+splatcast_add_test(NAME server_avatar_test
+  SOURCES server_avatar_test.cpp
+  DEPS splatcast_integration_support splatcast::client
+  LABELS integration)
+add_dependencies(server_avatar_test splatcastd splatcast)

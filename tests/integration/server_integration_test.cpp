@@ -138,58 +138,9 @@ class ServerTest : public ::testing::Test {
 
 std::string Bin(const std::string& rel) { return (BinaryDir() / rel).string(); }
 
-int Canonical(const char* name) { return *arkit::IndexOf(name); }
-
-// Face Cap's own /W index of a canonical blendshape.
-int FaceCapIndex(const char* name) { return *arkit::PositionInOrder(arkit::IndexOrder::kFaceCap, Canonical(name)); }
-
-bool HaveOscsend() { return RunCommand("command -v oscsend > /dev/null 2>&1") == 0; }
-
-// Drives one avatar to a state: weights by name, sent the way the avatar's test says.
 void Drive(const Avatar& a, const std::vector<std::pair<const char*, float>>& weights, bool replay,
            const std::filesystem::path& dir) {
-  if (!replay) {
-    std::string port = std::to_string(a.udp_port);
-    if (a.protocol == "facecap") {
-      // One oscsend per /W message (each from its own socket, as liblo-tools does it).
-      for (const auto& [name, value] : weights) {
-        std::string cmd = "oscsend 127.0.0.1 " + port + " /W if " + std::to_string(FaceCapIndex(name)) + " " +
-                          std::to_string(value);
-        ASSERT_EQ(RunCommand(cmd), 0) << cmd;
-      }
-      return;
-    }
-    // VMC: every /VMC/Ext/Blend/Val of the frame from one socket (oscsendfile); the frame then
-    // commits on the decoder's timeout, as for senders that never send Apply.
-    auto file = dir / (a.id + "-" + std::to_string(std::rand()) + ".osc");
-    {
-      std::ofstream out(file);
-      for (const auto& [name, value] : weights) {
-        std::string cap = name;
-        cap[0] = char(std::toupper(cap[0]));
-        out << "00000000.00000000 /VMC/Ext/Blend/Val sf \"" << cap << "\" " << value << "\n";
-      }
-    }
-    std::string cmd = "oscsendfile 127.0.0.1 " + port + " " + file.string();
-    ASSERT_EQ(RunCommand(cmd), 0) << cmd;
-    return;
-  }
-  // A short recording of the target state, sent by `splatcast replay` as real packets.
-  auto path = dir / (a.id + "-" + std::to_string(std::rand()) + ".csv");
-  {
-    auto w = dataset::RecordingWriter::Open(path);
-    ASSERT_TRUE(w) << w.error().ToString();
-    for (int i = 0; i < 10; ++i) {
-      arkit::BlendshapeFrame f;
-      f.timestamp_s = i / 30.0;
-      for (const auto& [name, value] : weights) f.weights[size_t(Canonical(name))] = value;
-      ASSERT_TRUE(w->Append(f));
-    }
-    ASSERT_TRUE(w->Close());
-  }
-  std::string cmd = Bin("tools/splatcast") + " -q replay " + path.string() + " --to 127.0.0.1:" +
-                    std::to_string(a.udp_port) + " --as " + a.protocol + " > /dev/null";
-  ASSERT_EQ(RunCommand(cmd), 0) << cmd;
+  ASSERT_TRUE(DriveMocap(a.protocol, a.udp_port, weights, replay, dir));
 }
 
 class MocapRegionTest : public ServerTest, public ::testing::WithParamInterface<std::pair<std::string, bool>> {};

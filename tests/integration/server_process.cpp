@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -14,6 +15,9 @@
 #include <sstream>
 #include <thread>
 
+#include <splatcast/arkit/blendshapes.h>
+#include <splatcast/arkit/orders.h>
+#include <splatcast/dataset/sequence.h>
 #include <splatcast/test/support.h>
 
 namespace splatcast::test {
@@ -78,17 +82,28 @@ bool ServerProcess::Running() {
   return true;
 }
 
-int ServerProcess::Stop() {
+void ServerProcess::Signal(int signal) {
+  if (pid_ > 0) kill(pid_, signal);
+}
+
+int ServerProcess::Wait(int timeout_ms) {
   if (pid_ <= 0) return -1;
-  kill(pid_, SIGTERM);
-  for (int i = 0; i < 100; ++i) {
+  for (int waited = 0; waited <= timeout_ms; waited += 20) {
     int status;
     if (waitpid(pid_, &status, WNOHANG) == pid_) {
       pid_ = -1;
       return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  return -1;
+}
+
+int ServerProcess::Stop(int timeout_ms) {
+  if (pid_ <= 0) return -1;
+  kill(pid_, SIGTERM);
+  int status = Wait(timeout_ms);
+  if (status >= 0) return status;
   kill(pid_, SIGKILL);
   waitpid(pid_, nullptr, 0);
   pid_ = -1;
@@ -176,6 +191,59 @@ DiffRegion Diff(const core::Image& a, const core::Image& b, int threshold) {
     d.cy = sy / double(d.changed) / a.height;
   }
   return d;
+}
+
+int Canonical(const char* name) { return *arkit::IndexOf(name); }
+
+// Face Cap's own /W index of a canonical blendshape.
+int FaceCapIndex(const char* name) { return *arkit::PositionInOrder(arkit::IndexOrder::kFaceCap, Canonical(name)); }
+
+bool HaveOscsend() { return RunCommand("command -v oscsend > /dev/null 2>&1") == 0; }
+
+// Drives one avatar to a state: weights by name, sent the way the avatar's test says.
+bool DriveMocap(const std::string& protocol, int udp_port, const std::vector<std::pair<const char*, float>>& weights,
+                bool replay, const std::filesystem::path& dir) {
+  if (!replay) {
+    std::string port = std::to_string(udp_port);
+    if (protocol == "facecap") {
+      // One oscsend per /W message (each from its own socket, as liblo-tools does it).
+      for (const auto& [name, value] : weights) {
+        std::string cmd = "oscsend 127.0.0.1 " + port + " /W if " + std::to_string(FaceCapIndex(name)) + " " +
+                          std::to_string(value);
+        if (RunCommand(cmd) != 0) return false;
+      }
+      return true;
+    }
+    // VMC: every /VMC/Ext/Blend/Val of the frame from one socket (oscsendfile); the frame then
+    // commits on the decoder's timeout, as for senders that never send Apply.
+    auto file = dir / (protocol + "-" + std::to_string(std::rand()) + ".osc");
+    {
+      std::ofstream out(file);
+      for (const auto& [name, value] : weights) {
+        std::string cap = name;
+        cap[0] = char(std::toupper(cap[0]));
+        out << "00000000.00000000 /VMC/Ext/Blend/Val sf \"" << cap << "\" " << value << "\n";
+      }
+    }
+    std::string cmd = "oscsendfile 127.0.0.1 " + port + " " + file.string();
+    return RunCommand(cmd) == 0;
+  }
+  // A short recording of the target state, sent by `splatcast replay` as real packets.
+  auto path = dir / (protocol + "-" + std::to_string(std::rand()) + ".csv");
+  {
+    auto w = dataset::RecordingWriter::Open(path);
+    if (!w) return false;
+    for (int i = 0; i < 10; ++i) {
+      arkit::BlendshapeFrame f;
+      f.timestamp_s = i / 30.0;
+      for (const auto& [name, value] : weights) f.weights[size_t(Canonical(name))] = value;
+      if (!w->Append(f)) return false;
+    }
+    if (!w->Close()) return false;
+  }
+  std::string cmd = (BinaryDir() / "tools" / "splatcast").string() + " -q replay " + path.string() + " --to 127.0.0.1:" +
+                    std::to_string(udp_port) + " --as " + protocol + " > /dev/null";
+  return RunCommand(cmd) == 0;
 }
 
 }  // namespace splatcast::test

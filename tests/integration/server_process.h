@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <splatcast/core/image.h>
 
@@ -22,8 +24,11 @@ class ServerProcess {
   static std::unique_ptr<ServerProcess> Start(const std::string& yaml, const std::filesystem::path& dir,
                                               const std::string& extra_args = "");
   ~ServerProcess();
-  // SIGTERM, then the exit status (or -1 when it had to be killed).
-  int Stop();
+  // SIGTERM, then the exit status (or -1 when it had to be killed after `timeout_ms`).
+  int Stop(int timeout_ms = 5000);
+  void Signal(int signal);
+  // Waits for the process to exit; its exit status, or -1 if it still runs after `timeout_ms`.
+  int Wait(int timeout_ms);
   bool Running();
   int port() const { return port_; }
   std::string Log() const;
@@ -40,6 +45,17 @@ std::string HttpGet(int port, const std::string& path, int* status = nullptr);
 double MetricValue(const std::string& metrics, const std::string& series);
 // Sends one UDP datagram to 127.0.0.1:port.
 bool SendUdp(int port, const void* data, size_t size);
+
+// The canonical ARKit index of a blendshape name, and its position in Face Cap's /W order.
+int Canonical(const char* name);
+int FaceCapIndex(const char* name);
+bool HaveOscsend();  // liblo-tools installed
+
+// Drives the avatar behind a mocap listener to a state (weights by ARKit name), as a phone would:
+// `replay` sends a short recording with `splatcast replay --as protocol`; otherwise liblo's
+// oscsend (facecap) or oscsendfile (vmc) sends real OSC. Scratch files go to `dir`.
+bool DriveMocap(const std::string& protocol, int udp_port, const std::vector<std::pair<const char*, float>>& weights,
+                bool replay, const std::filesystem::path& dir);
 
 struct DiffRegion {
   int64_t changed = 0;   // pixels whose RGB sum differs by more than the threshold

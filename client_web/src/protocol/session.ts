@@ -64,6 +64,7 @@ export interface SessionOptions extends SessionCallbacks {
   url: string;
   room: string;
   token: string;
+  adminToken?: string; // JoinRoom.admin_token: needed for control actions when the server has one
   name: string;
   // Whether this browser decodes H.264 at all (VideoDecoder.isConfigSupported, probed before the
   // session starts); false subscribes to the JPEG streams. A stream whose exact codec string
@@ -163,7 +164,13 @@ export class RoomSession {
     // Join at once; the server answers with Welcome (first) and then the room snapshot.
     this.send({
       case: 'joinRoom',
-      value: { room: this.opts.room, token: this.opts.token, name: this.opts.name, autoSubscribe: Codec.UNSPECIFIED },
+      value: {
+        room: this.opts.room,
+        token: this.opts.token,
+        adminToken: this.opts.adminToken ?? '',
+        name: this.opts.name,
+        autoSubscribe: Codec.UNSPECIFIED,
+      },
     });
     this.ping();
     this.stopPing();

@@ -94,9 +94,10 @@ export class RoomView {
     );
 
     this.session = new RoomSession({
-      url: webSocketUrl(),
+      url: webSocketUrl(window.location, route.room),
       room: route.room,
       token: route.token,
+      adminToken: route.admin,
       name: route.name || 'viewer',
       h264: h264 && route.codec !== 'jpeg',
       onConnection: (state, detail) => {

@@ -12,8 +12,8 @@ describe('routes', () => {
   });
 
   it('round-trip through routeHash', () => {
-    const h = routeHash({ room: 'team a', avatar: 'bob', token: 's&t', name: 'Z' });
-    expect(parseRoute(h)).toMatchObject({ room: 'team a', avatar: 'bob', token: 's&t', name: 'Z' });
+    const h = routeHash({ room: 'team a', avatar: 'bob', token: 's&t', admin: 'k', name: 'Z' });
+    expect(parseRoute(h)).toMatchObject({ room: 'team a', avatar: 'bob', token: 's&t', admin: 'k', name: 'Z' });
   });
 
   it('read invite links, hashes and bare names', () => {
@@ -30,6 +30,7 @@ describe('routes', () => {
     expect(webSocketUrl(loc('http://127.0.0.1:8080/#/room/demo'))).toBe('ws://127.0.0.1:8080/');
     expect(webSocketUrl(loc('https://avatars.example/'))).toBe('wss://avatars.example/');
     expect(webSocketUrl(loc('http://a/?ws=ws://b:1/x'))).toBe('ws://b:1/x');
+    expect(webSocketUrl(loc('https://h/#/room/x'), 'team a')).toBe('wss://h/?room=team%20a');
   });
 });
 

@@ -23,7 +23,9 @@ namespace splatcast::client {
 struct ViewerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;
+  std::string path = "/";      // upgrade path; "/?room=R" as the web client sends it
   std::string name = "headless";
+  std::string admin_token;     // JoinRoom.admin_token (control actions, when the server has one)
   bool decode = true;          // false: count frames only (cheap, for 100-viewer runs)
   int recv_buffer_bytes = 0;   // > 0: shrink SO_RCVBUF
   int timeout_ms = 3000;

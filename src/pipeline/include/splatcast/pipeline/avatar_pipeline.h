@@ -103,6 +103,9 @@ class AvatarPipeline {
   // Manual blendshapes replace mocap while set; nullopt hands control back to mocap.
   void SetOverride(std::optional<arkit::BlendshapeFrame> frame);
   bool HasOverride() const;
+  // Hot reload (SIGHUP): the pipeline thread switches to `source` before its next frame and
+  // destroys the old one there; viewers, encoders and frame ids carry on.
+  void ReplaceSource(std::unique_ptr<FrameSource> source);
 
   const PipelineOptions& options() const { return options_; }
   // The WebCodecs codec string of a stream ("" if unknown).
@@ -127,9 +130,10 @@ class AvatarPipeline {
   OneEuroFilter filter_;
   int64_t last_smooth_us_ = 0;  // pipeline thread only
 
-  mutable std::mutex mutex_;  // guards view_, override_, stats_, per-stream counters
+  mutable std::mutex mutex_;  // guards view_, override_, next_source_, stats_, stream counters
   ViewParams view_;
   std::optional<arkit::BlendshapeFrame> override_;
+  std::unique_ptr<FrameSource> next_source_;  // set by ReplaceSource, taken by the pipeline thread
   PipelineStatsSnapshot stats_;
   std::atomic<bool> stop_{false};
   std::atomic<int64_t> last_mocap_us_{0};

@@ -71,6 +71,9 @@ struct ServerOptions {
   int max_queued_frames = 6;              // per session and stream
   int max_queued_control = 512;           // per session
   int stall_timeout_ms = 3000;            // queued data but no progress for this long: drop
+  // SO_SNDBUF of each WebSocket: a small kernel buffer keeps the bounded per-session queue (not
+  // megabytes of stale video in the kernel) in charge of a slow client's lag. 0 = kernel default.
+  int socket_send_buffer_bytes = 256 * 1024;
   int max_sessions = 1000;
   int idle_ping_s = 10;                   // ping an idle connection after this many seconds
 
@@ -80,7 +83,7 @@ struct ServerOptions {
 struct ServerCounters {
   uint64_t sessions_open = 0;
   uint64_t sessions_total = 0;
-  uint64_t sessions_rejected = 0;      // over max_sessions
+  uint64_t sessions_rejected = 0;      // over max_sessions, or after StopAccepting()
   uint64_t sessions_dropped_stalled = 0;
   uint64_t sessions_dropped_control_overflow = 0;
   uint64_t messages_in = 0;
@@ -120,6 +123,9 @@ class WebSocketServer {
   virtual void ResetStream(SessionId id, uint32_t stream_id) = 0;
   // Closes after the queued control messages are sent (code 1000..4999).
   virtual void Close(SessionId id, uint16_t code, const std::string& reason) = 0;
+  // Draining: new WebSocket connections are refused (1001 going away) from now on; HTTP
+  // (health, metrics) keeps working.
+  virtual void StopAccepting() = 0;
 
   virtual ServerCounters Counters() const = 0;
   virtual std::optional<SessionStats> Stats(SessionId id) const = 0;
