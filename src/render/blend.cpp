@@ -372,45 +372,61 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
       splats_of[r] = uint64_t(_mm512_test_epi16_mask(m_lo, bit)) |
                      (uint64_t(_mm512_test_epi16_mask(m_hi, bit)) << 32);
     }
-    // Phase 2: blend each row's splats front to back, two rows at a time so that the two
-    // dependency chains (T -> next -> T) overlap.
+    // Phase 2: blend each row's splats front to back, four rows at a time so that their
+    // dependency chains (T -> next -> T) overlap; leftovers two at a time, then one.
     int rows[16], nrows = 0;
     for (uint32_t todo = rows_live; todo != 0; todo &= todo - 1) {
       const int r = __builtin_ctz(todo);
       if (splats_of[r] != 0) rows[nrows++] = r;
     }
-    for (int k = 0; k < nrows; k += 2) {
-      const int ra = rows[k], rb = k + 1 < nrows ? rows[k + 1] : -1;
-      RowState a = LoadRow(s, ra, live[ra]);
-      uint64_t ba = splats_of[ra];
-      if (rb >= 0) {
-        RowState b = LoadRow(s, rb, live[rb]);
-        uint64_t bb = splats_of[rb];
-        while (ba != 0 && bb != 0) {
+    for (int k = 0; k < nrows; k += 4) {
+      const int n = nrows - k < 4 ? nrows - k : 4;
+      RowState st[4];
+      uint64_t bits[4] = {0, 0, 0, 0};
+      int rr[4] = {0, 0, 0, 0};
+      for (int q = 0; q < n; ++q) {
+        rr[q] = rows[k + q];
+        st[q] = LoadRow(s, rr[q], live[rr[q]]);
+        bits[q] = splats_of[rr[q]];
+      }
+      while ((bits[0] != 0) & (bits[1] != 0) & (bits[2] != 0) & (bits[3] != 0)) {
+        for (int q = 0; q < 4; ++q) {
+          const int j = __builtin_ctzll(bits[q]);
+          BlendRecord(head[j], &qs[j][rr[q]], &cs[j][rr[q]], px, &st[q]);
+          bits[q] = st[q].live ? bits[q] & (bits[q] - 1) : 0;  // a row whose last lane stopped is done
+        }
+        records += 4;
+      }
+      // Leftovers: pair up the rows that still have splats.
+      int left[4], nleft = 0;
+      for (int q = 0; q < n; ++q)
+        if (bits[q] != 0) left[nleft++] = q;
+      int p = 0;
+      for (; p + 1 < nleft; p += 2) {
+        RowState& a = st[left[p]];
+        RowState& b = st[left[p + 1]];
+        uint64_t& ba = bits[left[p]];
+        uint64_t& bb = bits[left[p + 1]];
+        const int ra = rr[left[p]], rb = rr[left[p + 1]];
+        while ((ba != 0) & (bb != 0)) {
           const int ja = __builtin_ctzll(ba), jb = __builtin_ctzll(bb);
           BlendRecord(head[ja], &qs[ja][ra], &cs[ja][ra], px, &a);
           BlendRecord(head[jb], &qs[jb][rb], &cs[jb][rb], px, &b);
           records += 2;
-          ba = a.live ? ba & (ba - 1) : 0;  // a row whose last lane stopped is done
+          ba = a.live ? ba & (ba - 1) : 0;
           bb = b.live ? bb & (bb - 1) : 0;
         }
-        for (; bb != 0; ++records) {
-          const int jb = __builtin_ctzll(bb);
-          BlendRecord(head[jb], &qs[jb][rb], &cs[jb][rb], px, &b);
-          bb = b.live ? bb & (bb - 1) : 0;
+      }
+      for (int q = 0; q < n; ++q) {
+        for (; bits[q] != 0; ++records) {
+          const int j = __builtin_ctzll(bits[q]);
+          BlendRecord(head[j], &qs[j][rr[q]], &cs[j][rr[q]], px, &st[q]);
+          bits[q] = st[q].live ? bits[q] & (bits[q] - 1) : 0;
         }
-        StoreRow(b, rb, s);
-        live[rb] = b.live;
-        if (b.live == 0) rows_live &= ~(1u << rb);
+        StoreRow(st[q], rr[q], s);
+        live[rr[q]] = st[q].live;
+        if (st[q].live == 0) rows_live &= ~(1u << rr[q]);
       }
-      for (; ba != 0; ++records) {
-        const int ja = __builtin_ctzll(ba);
-        BlendRecord(head[ja], &qs[ja][ra], &cs[ja][ra], px, &a);
-        ba = a.live ? ba & (ba - 1) : 0;
-      }
-      StoreRow(a, ra, s);
-      live[ra] = a.live;
-      if (a.live == 0) rows_live &= ~(1u << ra);
     }
   }
   for (int i = 0; i < 256; i += 16) _mm512_store_ps(s->t_final + i, _mm512_load_ps(s->t + i));
