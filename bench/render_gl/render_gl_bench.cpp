@@ -6,7 +6,8 @@
 //                       RenderAvatar): what the daemon should use with GL
 // The reported time (manual time) is the render call; counters: fps (renders per second),
 // frame_ms (FLAME [+ CPU binding] + render), stage times (GPU timestamps for GL), visible, pairs.
-// SPLATCAST_GL_PLATFORM (auto | egl-device | egl-surfaceless | osmesa) picks the GL context.
+// SPLATCAST_GL_PLATFORM (auto | egl-device | egl-surfaceless | osmesa) picks the GL context,
+// SPLATCAST_GL_BLEND_TILE (8 | 16) the blend tile size.
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -56,7 +57,10 @@ render_gl::GlRenderer* SharedGl(std::string* error) {
   if (!tried) {
     tried = true;
     const char* platform = std::getenv("SPLATCAST_GL_PLATFORM");
-    auto r = render_gl::GlRenderer::Create({.platform = platform ? platform : "auto"});
+    const char* tile = std::getenv("SPLATCAST_GL_BLEND_TILE");
+    auto r = render_gl::GlRenderer::Create({.platform = platform ? platform : "auto",
+                                            .stay_current = true,  // one thread owns it
+                                            .blend_tile = tile ? std::atoi(tile) : 8});
     if (r) gl = std::move(*r); else err = r.error().ToString();
   }
   *error = err;
@@ -103,6 +107,17 @@ void BM_DemoAvatar(benchmark::State& state) {
   std::vector<float> expr(size_t(anim->model().NumExpr()), 0.0f);
   std::vector<float> pose(15, 0.0f);
   const std::vector<float> translation(3, 0.0f);
+  {  // Warm-up frame: buffer growth and first-use shader compilation are not measured.
+    scene::OrbitCamera orbit;
+    orbit.width = orbit.height = side;
+    orbit.radius = 0.7f;
+    if (!anim->SetFrame(expr, pose, translation, &pool) ||
+        !(backend == kGlBound ? gl->RenderAvatar(anim->vertices(), orbit.ToCamera(), {}, {.image = &image})
+                              : renderer->Render(anim->cloud(), orbit.ToCamera(), {}, {.image = &image}))) {
+      state.SkipWithError("warm-up frame failed");
+      return;
+    }
+  }
   double render_ms = 0, frame_ms = 0, pre = 0, sort = 0, blend = 0, visible = 0, pairs = 0;
   int64_t frames = 0;
   for (auto _ : state) {

@@ -61,7 +61,9 @@ struct FrameParams {
   float w[9];
   float t[3], campos[3];
   float fx, fy, ox, oy, lim_x, lim_y;
-  int width = 0, height = 0, tiles_x = 0, tiles_y = 0;
+  int width = 0, height = 0;
+  int tiles_x = 0, tiles_y = 0;    // the reference's 16x16 tiles (rectangle clamp)
+  int btiles_x = 0, btiles_y = 0;  // blend tiles (lists, ranges, blend work groups)
   float modifier = 1;
   float background[3];
   int outputs = 0;  // bit 0: 8-bit image, bit 1: float frame
@@ -71,8 +73,9 @@ struct FrameParams {
 
 class GlRenderer::Impl {
  public:
-  Impl(std::unique_ptr<GlContext> ctx, bool allow_subgroups)
-      : ctx_(std::move(ctx)), gl_(ctx_->gl()), allow_subgroups_(allow_subgroups) {}
+  Impl(std::unique_ptr<GlContext> ctx, bool allow_subgroups, int blend_tile)
+      : ctx_(std::move(ctx)), gl_(ctx_->gl()), allow_subgroups_(allow_subgroups),
+        blend_tile_(blend_tile) {}
   ~Impl();
 
   Status Init();
@@ -127,6 +130,7 @@ class GlRenderer::Impl {
   std::unique_ptr<GlContext> ctx_;
   const GlApi& gl_;
   bool allow_subgroups_ = true;
+  int blend_tile_ = 8;
   Program bind_faces_, bind_gaussians_, preprocess_, scan_flags_, scan_gather_, scan_single_,
       scan_compact_, scan_emit_, radix_hist_, radix_scatter_, ranges_, raster_;
 
@@ -181,8 +185,8 @@ Result<Program> GlRenderer::Impl::Build(const std::string& name, const std::stri
   if (subgroups)
     source += "#extension GL_KHR_shader_subgroup_basic : require\n"
               "#extension GL_KHR_shader_subgroup_arithmetic : require\n#define SUBGROUP_SCAN\n";
-  source += "#define TILE " + std::to_string(render::kTileSize) + "\n" + defines +
-            std::string(shaders::kShaderCommon);
+  source += "#define TILE " + std::to_string(render::kTileSize) + "\n#define BTILE " +
+            std::to_string(blend_tile_) + "\n" + defines + std::string(shaders::kShaderCommon);
   for (std::string_view p : parts) source += p;
   const GLuint shader = gl_.CreateShader(GL_COMPUTE_SHADER);
   const char* text = source.c_str();
@@ -302,6 +306,8 @@ void GlRenderer::Impl::SetCamera(const scene::Camera& cam, const render::RenderO
   p->height = cam.height;
   p->tiles_x = (cam.width + render::kTileSize - 1) / render::kTileSize;
   p->tiles_y = (cam.height + render::kTileSize - 1) / render::kTileSize;
+  p->btiles_x = (cam.width + blend_tile_ - 1) / blend_tile_;
+  p->btiles_y = (cam.height + blend_tile_ - 1) / blend_tile_;
   p->modifier = options.scale_modifier;
   p->outputs = (target.image ? 1 : 0) | (target.frame ? 2 : 0);
   target_ = target;
@@ -326,7 +332,7 @@ void GlRenderer::Impl::EnsureFrameBuffers() {
   }
   Ensure(hist_, size_t(Groups(std::max<size_t>(n, pair_cap_), kBlock)) * (1u << kRadixBits) * 4);
   const size_t pixels = size_t(frame_.width) * size_t(frame_.height);
-  Ensure(ranges_buf_, size_t(frame_.tiles_x) * size_t(frame_.tiles_y) * 8, true);
+  Ensure(ranges_buf_, size_t(frame_.btiles_x) * size_t(frame_.btiles_y) * 8, true);
   Ensure(out8_, (frame_.outputs & 1) ? pixels * 4 : 64, true);
   Ensure(outf_, (frame_.outputs & 2) ? pixels * 16 : 64, true);
   const size_t need = kCountsBytes + pixels * 4 + pixels * 16;
@@ -477,15 +483,15 @@ void GlRenderer::Impl::RunFrame() {
     Uniform(scan_emit_, "u_n", 0);
     UniformI(scan_emit_, "u_count_slot", kVisible);
     Uniform(scan_emit_, "u_cap", n);
-    Uniform(scan_emit_, "u_tiles_x", GLuint(f.tiles_x));
-    Uniform(scan_emit_, "u_tiles", GLuint(f.tiles_x * f.tiles_y));
+    Uniform(scan_emit_, "u_tiles_x", GLuint(f.btiles_x));
+    Uniform(scan_emit_, "u_tiles", GLuint(f.btiles_x * f.btiles_y));
     Uniform(scan_emit_, "u_pair_cap", pair_cap_);
     Bind(1, vals_[src]);
     Bind(4, splats_);
     Bind(7, pair_keys_[0]);
     Bind(8, pair_vals_[0]);
     Dispatch(Groups(n, kLocal));
-    const int tiles = f.tiles_x * f.tiles_y;
+    const int tiles = f.btiles_x * f.btiles_y;
     const int bits = std::max(1, int(std::bit_width(unsigned(tiles))));  // ids 0..tiles (sentinel)
     int psrc = 0;
     RadixSort(pair_keys_, pair_vals_, kPairs, pair_cap_, bits, &psrc);
@@ -494,12 +500,12 @@ void GlRenderer::Impl::RunFrame() {
   gl_.QueryCounter(queries_[2], GL_TIMESTAMP);
   const GLuint zeros = 0;
   gl_.ClearNamedBufferSubData(ranges_buf_.id, GL_R32UI, 0,
-                              GLsizeiptr(size_t(f.tiles_x) * size_t(f.tiles_y) * 8), GL_RED_INTEGER,
+                              GLsizeiptr(size_t(f.btiles_x) * size_t(f.btiles_y) * 8), GL_RED_INTEGER,
                               GL_UNSIGNED_INT, &zeros);
   if (n > 0) {
     Use(ranges_);
     Uniform(ranges_, "u_pair_cap", pair_cap_);
-    Uniform(ranges_, "u_tiles", GLuint(f.tiles_x * f.tiles_y));
+    Uniform(ranges_, "u_tiles", GLuint(f.btiles_x * f.btiles_y));
     Bind(0, pair_keys_[final_pairs_]);
     Bind(1, ranges_buf_);
     Bind(5, counts_);
@@ -508,7 +514,7 @@ void GlRenderer::Impl::RunFrame() {
   Program& r = raster_;
   Use(r);
   gl_.ProgramUniform2i(r.id, Loc(r, "u_size"), f.width, f.height);
-  Uniform(r, "u_tiles_x", GLuint(f.tiles_x));
+  Uniform(r, "u_tiles_x", GLuint(f.btiles_x));
   gl_.ProgramUniform3f(r.id, Loc(r, "u_background"), f.background[0], f.background[1], f.background[2]);
   UniformI(r, "u_outputs", f.outputs);
   Bind(0, ranges_buf_);
@@ -517,7 +523,7 @@ void GlRenderer::Impl::RunFrame() {
   Bind(3, out8_);
   Bind(4, outf_);
   Bind(5, counts_);
-  Dispatch(GLuint(f.tiles_x), GLuint(f.tiles_y));
+  Dispatch(GLuint(f.btiles_x), GLuint(f.btiles_y));
   gl_.QueryCounter(queries_[3], GL_TIMESTAMP);
   // Into the mapped read-back buffer; the fence tells Collect when it has landed.
   gl_.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT | GL_CLIENT_MAPPED_BUFFER_BARRIER_BIT);
@@ -646,6 +652,7 @@ bool GlRenderer::Impl::SortMatchesStableSort() {
   frame_.n = n;
   frame_.width = frame_.height = 16;
   frame_.tiles_x = frame_.tiles_y = 1;
+  frame_.btiles_x = frame_.btiles_y = 2;
   EnsureFrameBuffers();
   gl_.NamedBufferSubData(keys_[0].id, 0, n * 4, keys.data());
   gl_.NamedBufferSubData(vals_[0].id, 0, n * 4, vals.data());
@@ -820,8 +827,11 @@ GlRenderer::GlRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {
 GlRenderer::~GlRenderer() = default;
 
 Result<std::unique_ptr<GlRenderer>> GlRenderer::Create(const GlRendererOptions& options) {
+  if (options.blend_tile != 8 && options.blend_tile != 16)
+    return Unexpected(ErrorCode::kInvalidArgument,
+                      "render_gl: blend_tile must be 8 or 16, got " + std::to_string(options.blend_tile));
   SPLATCAST_ASSIGN_OR_RETURN(auto ctx, CreateContext({.platform = options.platform, .device = options.device}));
-  auto impl = std::make_unique<Impl>(std::move(ctx), options.allow_subgroups);
+  auto impl = std::make_unique<Impl>(std::move(ctx), options.allow_subgroups, options.blend_tile);
   SPLATCAST_RETURN_IF_ERROR(impl->Init());
   impl->context().Release();  // the first call makes it current on the rendering thread
   SPLATCAST_LOG_INFO("render_gl", "GL renderer on {} ({})", impl->context().description(),

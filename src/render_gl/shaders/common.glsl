@@ -1,5 +1,7 @@
 // Shared declarations of every pass. The C++ side prepends "#version 450" and the #defines of
-// the program variant (TILE comes from render::kTileSize, so CPU and GL agree).
+// the program variant. TILE comes from render::kTileSize, so CPU and GL agree on the
+// reference's tile rectangles; BTILE (8 or 16) is the size of the blend tiles, the lists the
+// blend pass walks: smaller lists per pixel, an exact refinement of the reference's tiles.
 
 // A projected Gaussian (std430: four vec4s).
 struct Splat {
@@ -7,7 +9,7 @@ struct Splat {
   uvec2 box;           // pixels [x0, x1) x [y0, y1) where alpha can reach 1/255, 16 bits each
   vec4 conic_opacity;  // conic A, B, C (inverse 2D covariance), opacity
   vec4 color;          // SH colour, level of the tile test (2 ln(255 o) + 0.2 %)
-  ivec4 rect;          // tiles [x0, x1) x [y0, y1) where alpha can reach 1/255
+  ivec4 rect;          // blend tiles [x0, x1) x [y0, y1) of the pixel box
 };
 
 // Slots of the Counts buffer, written on the GPU and read back with the frame.
@@ -20,13 +22,13 @@ struct Splat {
 bool Finite(float x) { return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u; }
 
 // Whether the ellipse {A dx^2 + 2 B dx dy + C dy^2 <= level} around the mean (u, v), where alpha
-// can reach 1/255, meets the pixels of tile (tx, ty) widened by a pixel: the minimum of the
+// can reach 1/255, meets the pixels of blend tile (tx, ty) widened by a pixel: the minimum of the
 // quadratic over that rectangle, which lies at the mean or on an edge. Tiles that fail hold no
 // pixel the reference would blend (the margins match the CPU renderer's row chords), so
 // skipping them is exact.
 bool EllipseMeetsTile(vec2 uv, vec3 conic, float level, int tx, int ty) {
-  vec2 lo = vec2(float(tx * TILE) - 1.0, float(ty * TILE) - 1.0);
-  vec2 hi = lo + vec2(float(TILE) + 1.0);
+  vec2 lo = vec2(float(tx * BTILE) - 1.0, float(ty * BTILE) - 1.0);
+  vec2 hi = lo + vec2(float(BTILE) + 1.0);
   if (all(greaterThanEqual(uv, lo)) && all(lessThanEqual(uv, hi))) return true;
   // d = mean - pixel over the rectangle: dx in [u - hi.x, u - lo.x], dy likewise.
   vec2 dlo = uv - hi, dhi = uv - lo;

@@ -151,8 +151,8 @@ void main() {
     atomicAdd(counts[COUNT_NON_FINITE], 1u);
     return;
   }
-  int tx0 = int(fx0) / TILE, tx1 = (int(fx1) - 1) / TILE + 1;
-  int ty0 = int(fy0) / TILE, ty1 = (int(fy1) - 1) / TILE + 1;
+  int tx0 = int(fx0) / BTILE, tx1 = (int(fx1) - 1) / BTILE + 1;
+  int ty0 = int(fy0) / BTILE, ty1 = (int(fy1) - 1) / BTILE + 1;
   uvec2 box = uvec2(uint(fx0) | (uint(fx1) << 16), uint(fy0) | (uint(fy1) << 16));
   vec3 conic = vec3(c * det_inv, -b * det_inv, a * det_inv);
   // Tiles of the box that the alpha >= 1/255 ellipse really meets; the emit pass repeats the

@@ -1,8 +1,9 @@
-// Front-to-back blending, one work group per 16x16 tile and one invocation per pixel, with the
+// Front-to-back blending, one work group per blend tile and one invocation per pixel, with the
 // reference's rules in its order (spec A.5): skip if power > 0; alpha = min(0.99, o e^power);
 // skip if alpha < 1/255; stop without blending if T (1 - alpha) < 1e-4; else C += c alpha T.
-// Splats are staged through shared memory 256 at a time; the group stops when every pixel has.
-layout(local_size_x = TILE, local_size_y = TILE) in;
+// Splats are staged through shared memory one per invocation; the group stops when every pixel
+// has.
+layout(local_size_x = BTILE, local_size_y = BTILE) in;
 layout(std430, binding = 0) readonly buffer Ranges { uvec2 ranges[]; };
 layout(std430, binding = 1) readonly buffer Vals { uint pair_vals[]; };
 layout(std430, binding = 2) readonly buffer Splats { Splat splats[]; };
@@ -14,7 +15,7 @@ uniform uint u_tiles_x;
 uniform vec3 u_background;
 uniform int u_outputs;  // bit 0: Out8, bit 1: OutF
 
-#define BATCH (TILE * TILE)
+#define BATCH (BTILE * BTILE)
 shared vec4 s_mean_opacity[BATCH];  // u, v, opacity
 shared vec4 s_conic[BATCH];
 shared vec4 s_color[BATCH];
@@ -26,7 +27,7 @@ uint To8(float x) { return uint(clamp(x, 0.0, 1.0) * 255.0 + 0.5); }
 
 void main() {
   uint tile = gl_WorkGroupID.y * u_tiles_x + gl_WorkGroupID.x;
-  ivec2 pix = ivec2(gl_WorkGroupID.xy) * TILE + ivec2(gl_LocalInvocationID.xy);
+  ivec2 pix = ivec2(gl_WorkGroupID.xy) * BTILE + ivec2(gl_LocalInvocationID.xy);
   bool inside = pix.x < u_size.x && pix.y < u_size.y;
   bool done = !inside;
   uint t = gl_LocalInvocationIndex;

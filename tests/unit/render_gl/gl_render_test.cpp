@@ -73,12 +73,9 @@ TEST_P(GlVsCpu, RandomScenesMatch) {
   EXPECT_GE(color.psnr, 45.0);
   EXPECT_GE(trans.psnr, 45.0);
   EXPECT_GE(color.within_one_level, 0.995);
-  // Same culling: visible counts agree up to a Gaussian on a rounding edge. GL lists a Gaussian
-  // only in tiles its alpha >= 1/255 ellipse meets, the CPU in every tile of its box: fewer
-  // pairs, same image.
+  // Same culling: visible counts agree up to a Gaussian on a rounding edge.
   const auto& st = gl->LastStats();
   EXPECT_NEAR(double(st.visible), double(cpu.stats.visible), 2.0 + 0.002 * double(cpu.stats.visible));
-  EXPECT_LE(double(st.pairs), double(cpu.stats.pairs) * 1.002 + 4.0);
   EXPECT_GT(double(st.pairs), double(cpu.stats.visible));
   EXPECT_LT(st.visible, st.gaussians);
   EXPECT_GT(st.visible, 0);
@@ -110,6 +107,31 @@ TEST(GlRenderer, RadixSortIsAStableSort) {
   render::FrameBuffer frame;
   ASSERT_TRUE(gl->Render(cloud, cam, Options(), {.frame = &frame}).has_value());
   EXPECT_GE(Compare(frame.color, RenderCpu(cloud, cam, Options()).frame.color).psnr, 45.0);
+}
+
+TEST(GlRenderer, BothBlendTileSizesGiveTheCpuImage) {
+  SPLATCAST_REQUIRE_GL(shared);
+  const auto cloud = RandomScene(13, 2000, 3);
+  const scene::Camera cam = OffAxisCamera(112, 80);
+  const CpuFrame cpu = RenderCpu(cloud, cam, Options());
+  int64_t pairs[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    auto r = GlRenderer::Create({.blend_tile = k == 0 ? 16 : 8});
+    ASSERT_TRUE(r.has_value()) << r.error().ToString();
+    render::FrameBuffer frame;
+    ASSERT_TRUE((*r)->Render(cloud, cam, Options(), {.frame = &frame}).has_value());
+    EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0) << "blend tile " << (k ? 8 : 16);
+    EXPECT_GE(Compare(frame.transmittance, cpu.frame.transmittance).psnr, 45.0);
+    pairs[k] = (*r)->LastStats().pairs;
+  }
+  // 16x16: the CPU's tiles, minus those the alpha >= 1/255 ellipse misses (exact: same image).
+  EXPECT_LE(double(pairs[0]), double(cpu.stats.pairs) * 1.002 + 4.0);
+  EXPECT_GT(double(pairs[0]), 0.5 * double(cpu.stats.pairs));
+  // 8x8: more, smaller lists.
+  EXPECT_GT(pairs[1], pairs[0]);
+  std::printf("pairs: cpu %lld, gl 16x16 %lld, gl 8x8 %lld\n", (long long)cpu.stats.pairs,
+              (long long)pairs[0], (long long)pairs[1]);
+  EXPECT_FALSE(GlRenderer::Create({.blend_tile = 12}).has_value());
 }
 
 TEST(GlRenderer, EveryContextPlatformRendersTheSameImage) {
@@ -171,7 +193,6 @@ TEST(GlRenderer, PairBuffersGrowWhenHugeGaussiansCoverEveryTile) {
   ASSERT_TRUE(gl->Render(cloud, cam, o, {.frame = &frame}).has_value());
   const CpuFrame cpu = RenderCpu(cloud, cam, o);
   EXPECT_GT(gl->LastStats().pairs, 4 * 300 + 4096);
-  EXPECT_LE(double(gl->LastStats().pairs), double(cpu.stats.pairs) * 1.002);
   EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0);
 }
 

@@ -31,6 +31,10 @@ struct GlRendererOptions {
   // Use GL_KHR_shader_subgroup scans in the sort where the driver has them (not llvmpipe),
   // after a start-up self-test against std::stable_sort.
   bool allow_subgroups = true;
+  // Side of the blend tiles (8 or 16): a Gaussian is listed in every blend tile its
+  // alpha >= 1/255 ellipse meets (an exact refinement of the reference's 16x16 tiles), and
+  // one work group blends one of them. 8: fewer Gaussian-pixel evaluations, more pairs to sort.
+  int blend_tile = 8;
 };
 
 class GlRenderer : public render::Renderer {
