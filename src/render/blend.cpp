@@ -304,6 +304,14 @@ SPLATCAST_TARGET_AVX512 static inline __attribute__((always_inline)) void BlendR
   st->live = __mmask16(st->live & ~(vl & ~ge));  // lanes that stopped leave
 }
 
+// Tile rows blended together in phase 2 (4, 6 and 8 measured alike; 2 is ~20 % slower).
+constexpr int kGroup = 4;
+inline bool AllNonZero(const uint64_t (&b)[kGroup]) {
+  bool all = true;
+  for (int q = 0; q < kGroup; ++q) all &= b[q] != 0;
+  return all;
+}
+
 SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint32_t* order,
                                                  int count, int ox, int oy, int w, int h,
                                                  TileState* s) {
@@ -379,26 +387,26 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
       const int r = __builtin_ctz(todo);
       if (splats_of[r] != 0) rows[nrows++] = r;
     }
-    for (int k = 0; k < nrows; k += 4) {
-      const int n = nrows - k < 4 ? nrows - k : 4;
-      RowState st[4];
-      uint64_t bits[4] = {0, 0, 0, 0};
-      int rr[4] = {0, 0, 0, 0};
+    for (int k = 0; k < nrows; k += kGroup) {
+      const int n = nrows - k < kGroup ? nrows - k : kGroup;
+      RowState st[kGroup];
+      uint64_t bits[kGroup] = {};
+      int rr[kGroup] = {};
       for (int q = 0; q < n; ++q) {
         rr[q] = rows[k + q];
         st[q] = LoadRow(s, rr[q], live[rr[q]]);
         bits[q] = splats_of[rr[q]];
       }
-      while ((bits[0] != 0) & (bits[1] != 0) & (bits[2] != 0) & (bits[3] != 0)) {
-        for (int q = 0; q < 4; ++q) {
+      while (AllNonZero(bits)) {
+        for (int q = 0; q < kGroup; ++q) {
           const int j = __builtin_ctzll(bits[q]);
           BlendRecord(head[j], &qs[j][rr[q]], &cs[j][rr[q]], px, &st[q]);
           bits[q] = st[q].live ? bits[q] & (bits[q] - 1) : 0;  // a row whose last lane stopped is done
         }
-        records += 4;
+        records += kGroup;
       }
       // Leftovers: pair up the rows that still have splats.
-      int left[4], nleft = 0;
+      int left[kGroup], nleft = 0;
       for (int q = 0; q < n; ++q)
         if (bits[q] != 0) left[nleft++] = q;
       int p = 0;
