@@ -380,7 +380,7 @@ SPLATCAST_TARGET_AVX512 int64_t BlendTileAvx512(const Splat* splats, const uint3
       splats_of[r] = uint64_t(_mm512_test_epi16_mask(m_lo, bit)) |
                      (uint64_t(_mm512_test_epi16_mask(m_hi, bit)) << 32);
     }
-    // Phase 2: blend each row's splats front to back, four rows at a time so that their
+    // Phase 2: blend each row's splats front to back, kGroup rows at a time so that their
     // dependency chains (T -> next -> T) overlap; leftovers two at a time, then one.
     int rows[16], nrows = 0;
     for (uint32_t todo = rows_live; todo != 0; todo &= todo - 1) {
