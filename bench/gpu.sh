@@ -5,7 +5,8 @@
 # Needs the NVIDIA driver's EGL (libEGL_nvidia.so.0 with a GLVND vendor file, as the container
 # toolkit injects with NVIDIA_DRIVER_CAPABILITIES=graphics) and splatcast's build dependencies
 # (scripts/install-deps.sh). Prints the device, then the render_gl_bench table: fps and GPU
-# stage times for the demo avatar (100k Gaussians) at 256^2 and 512^2, CPU rows for comparison.
+# stage times for the demo avatar (100k Gaussians) at 256^2 and 512^2, CPU rows for comparison,
+# then the GL rows once more with 16x16 blend tiles. Extra arguments go to the benchmark.
 # SPLATCAST_GPU_ALLOW_SOFTWARE=1 lets it run on Mesa's llvmpipe (to try the script anywhere).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -40,6 +41,11 @@ export SPLATCAST_GL_PLATFORM="${SPLATCAST_GL_PLATFORM:-egl-device}"
 export __GLX_VENDOR_LIBRARY_NAME=nvidia
 "$BUILD_DIR/bench/render_gl/render_gl_bench" --benchmark_counters_tabular=true \
   --benchmark_min_time="${SPLATCAST_GPU_MIN_TIME:-3}" "${@:2}" | tee "$BUILD_DIR/render_gl_bench.txt"
+# The GL rows again with 16x16 blend tiles (the default is 8x8): which suits this GPU better.
+echo "=== GL rows with SPLATCAST_GL_BLEND_TILE=16 ==="
+SPLATCAST_GL_BLEND_TILE=16 "$BUILD_DIR/bench/render_gl/render_gl_bench" --benchmark_counters_tabular=true \
+  --benchmark_min_time="${SPLATCAST_GPU_MIN_TIME:-3}" --benchmark_filter='backend:[12]' \
+  | tee -a "$BUILD_DIR/render_gl_bench.txt"
 if [ "${SPLATCAST_GPU_ALLOW_SOFTWARE:-0}" != "1" ] && grep -q "llvmpipe" "$BUILD_DIR/render_gl_bench.txt"; then
   echo "gpu.sh: the GL context is Mesa llvmpipe, not the NVIDIA GPU (EGL device not found)" >&2
   exit 3

@@ -324,8 +324,10 @@ void GlRenderer::Impl::EnsureFrameBuffers() {
     Ensure(keys_[i], n * 4);
     Ensure(vals_[i], n * 4);
   }
-  // A first guess of the pair count; the read-back corrects it.
-  if (pair_cap_ < 4 * n) pair_cap_ = uint32_t(std::min<size_t>(4 * n + 4096, 0x7fffffffu));
+  // A first guess of the pair count (small splats touch 2-4 tiles of 16, 4-9 of 8); the
+  // read-back corrects it.
+  const size_t guess = (blend_tile_ == 8 ? 8 : 4) * n;
+  if (pair_cap_ < guess) pair_cap_ = uint32_t(std::min<size_t>(guess + 4096, 0x7fffffffu));
   for (int i = 0; i < 2; ++i) {
     Ensure(pair_keys_[i], size_t(pair_cap_) * 4, true);
     Ensure(pair_vals_[i], size_t(pair_cap_) * 4, true);

@@ -178,7 +178,7 @@ TEST(GlRenderer, ImageTargetsMatchTheCpuRounding) {
 
 TEST(GlRenderer, PairBuffersGrowWhenHugeGaussiansCoverEveryTile) {
   SPLATCAST_REQUIRE_GL(gl);
-  // 300 large Gaussians in front of the camera: each touches most of the 256 tiles, far more
+  // 300 large Gaussians in front of the camera: each touches most of the 1024 blend tiles, far more
   // pairs than the first guess of the pair capacity.
   scene::GaussianCloud cloud = RandomScene(21, 300, 0);
   for (size_t i = 0; i < cloud.size(); ++i) {
@@ -192,7 +192,7 @@ TEST(GlRenderer, PairBuffersGrowWhenHugeGaussiansCoverEveryTile) {
   render::FrameBuffer frame;
   ASSERT_TRUE(gl->Render(cloud, cam, o, {.frame = &frame}).has_value());
   const CpuFrame cpu = RenderCpu(cloud, cam, o);
-  EXPECT_GT(gl->LastStats().pairs, 4 * 300 + 4096);
+  EXPECT_GT(gl->LastStats().pairs, 8 * 300 + 4096);  // beyond the first guess: it grew
   EXPECT_GE(Compare(frame.color, cpu.frame.color).psnr, 45.0);
 }
 
