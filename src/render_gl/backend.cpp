@@ -15,14 +15,16 @@ Result<Backend> CreateRenderer(std::string_view backend, const render::CpuRender
     return Unexpected(ErrorCode::kInvalidArgument,
                       "render: unknown renderer '" + std::string(backend) + "' (auto, gl, cpu)");
   auto gl = GlRenderer::Create(gl_options);
-  if (gl) {
+  if (gl && (backend == "gl" || !(*gl)->IsSoftware())) {
     b.gl = gl->get();
     b.renderer = std::move(*gl);
     b.name = "gl";
     return b;
   }
-  if (backend == "gl") return Unexpected(gl.error());
-  b.fallback_reason = gl.error().message;
+  if (!gl && backend == "gl") return Unexpected(gl.error());
+  b.fallback_reason = gl ? "the only OpenGL is a software rasterizer (" + (*gl)->description() +
+                               "), slower than the CPU renderer; --renderer gl forces it"
+                         : gl.error().message;
   SPLATCAST_LOG_WARN("render", "renderer auto: GL unavailable, using the CPU renderer ({})",
                      b.fallback_reason);
   b.renderer = render::CreateCpuRenderer(cpu_options);

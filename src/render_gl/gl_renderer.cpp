@@ -883,6 +883,14 @@ Status GlRenderer::Collect() {
 
 bool GlRenderer::UsesSubgroups() const { return impl_->subgroups(); }
 
+bool GlRenderer::IsSoftware() const {
+  const GlContext& c = impl_->context();
+  if (c.platform() == "osmesa") return true;
+  for (const char* soft : {"llvmpipe", "softpipe", "swrast", "SwiftShader"})
+    if (c.renderer().find(soft) != std::string::npos) return true;
+  return false;
+}
+
 Status GlRenderer::VerifySort() {
   CallScope scope(impl_->context(), stay_current_);
   SPLATCAST_RETURN_IF_ERROR(impl_->context().MakeCurrent());

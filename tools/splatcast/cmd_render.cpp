@@ -372,7 +372,8 @@ void RegisterRender(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--crf", ra->crf, "x264 quality (lower = better)")->capture_default_str();
   sub->add_option("--renderer", ra->scene.renderer,
-                  "auto (OpenGL compute when a GL 4.5 context can be created, else CPU), gl, cpu")
+                  "auto (OpenGL compute on a GPU, else the CPU renderer), gl (OpenGL on any "
+                  "device, llvmpipe included), cpu")
       ->check(CLI::IsMember({"auto", "gl", "cpu"}))
       ->capture_default_str();
   SetAction(sub, [ra] { return RunRender(*ra); });

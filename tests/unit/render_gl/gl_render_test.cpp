@@ -329,11 +329,23 @@ TEST(BackendSelection, NamesAndFallback) {
   EXPECT_EQ(fallback->name, "cpu");
   EXPECT_NE(fallback->fallback_reason.find("device 99"), std::string::npos) << fallback->fallback_reason;
   SPLATCAST_REQUIRE_GL(gl);
-  auto chosen = CreateRenderer("auto");
+  auto forced = CreateRenderer("gl");
+  ASSERT_TRUE(forced.has_value()) << forced.error().ToString();
+  EXPECT_EQ(forced->name, "gl");
+  ASSERT_NE(forced->gl, nullptr);
+  EXPECT_EQ(forced->renderer.get(), static_cast<render::Renderer*>(forced->gl));
+  auto chosen = CreateRenderer("auto", {.threads = 1});
   ASSERT_TRUE(chosen.has_value());
-  EXPECT_EQ(chosen->name, "gl");
-  EXPECT_NE(chosen->gl, nullptr);
-  EXPECT_TRUE(chosen->fallback_reason.empty());
+  if (forced->gl->IsSoftware()) {  // llvmpipe here: auto keeps the faster CPU renderer, says why
+    EXPECT_EQ(chosen->name, "cpu");
+    EXPECT_NE(chosen->fallback_reason.find("software"), std::string::npos) << chosen->fallback_reason;
+  } else {
+    EXPECT_EQ(chosen->name, "gl");
+    EXPECT_TRUE(chosen->fallback_reason.empty());
+  }
+  auto osmesa = GlRenderer::Create({.platform = "osmesa"});
+  ASSERT_TRUE(osmesa.has_value()) << osmesa.error().ToString();
+  EXPECT_TRUE((*osmesa)->IsSoftware());
 }
 
 }  // namespace

@@ -76,6 +76,9 @@ class GlRenderer : public render::Renderer {
   // attribute array: GL_MAX_SHADER_STORAGE_BLOCK_SIZE, 128 MiB on llvmpipe); larger clouds
   // and avatars fail with kUnavailable.
   int64_t MaxGaussians(int sh_degree) const;
+  // True on a software rasterizer (Mesa llvmpipe / softpipe, OSMesa): correct but slower than
+  // the CPU renderer, so "auto" does not pick it.
+  bool IsSoftware() const;
   // Whether the sort runs on the subgroup path (see GlRendererOptions::allow_subgroups).
   bool UsesSubgroups() const;
   // Runs the start-up self-test of the GPU radix sort (40k keys with duplicates, all 32 bits)
@@ -105,8 +108,10 @@ struct Backend {
   std::string fallback_reason;  // non-empty when "auto" fell back to the CPU: why GL failed
 };
 
-// backend: "auto" (GL, else the CPU with fallback_reason set and a warning logged), "gl" (GL or
-// kUnavailable with the reason), "cpu". kInvalidArgument for any other name.
+// backend: "auto" (GL on a hardware device; else the CPU renderer with fallback_reason set and
+// a warning logged, also when the only GL is a software rasterizer such as llvmpipe), "gl" (GL
+// on whatever device, llvmpipe included, or kUnavailable with the reason), "cpu".
+// kInvalidArgument for any other name.
 Result<Backend> CreateRenderer(std::string_view backend,
                                const render::CpuRendererOptions& cpu_options = {},
                                const GlRendererOptions& gl_options = {});
