@@ -5,7 +5,7 @@ target_link_libraries(splatcast_server
   PUBLIC splatcast::core
   PRIVATE splatcast::auth splatcast::lifecycle splatcast::transport splatcast::pipeline splatcast::encode splatcast::ingest splatcast::osc
           splatcast::dataset splatcast::arkit splatcast::avatar splatcast::flame splatcast::mapper
-          splatcast::render splatcast::scene splatcast::synth splatcast_proto yaml-cpp splatcast_build_flags)
+          splatcast::render splatcast::render_gl splatcast::scene splatcast::synth splatcast_proto yaml-cpp splatcast_build_flags)
 
 add_executable(splatcastd main.cpp)
 target_link_libraries(splatcastd PRIVATE splatcast_server CLI11::CLI11 splatcast_build_flags)

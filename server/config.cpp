@@ -81,6 +81,7 @@ const std::vector<Scalar>& Scalars() {
       Make("render.smoothing", "bool", "false", "One-Euro filter on the mocap channels", &ServerConfig::smoothing, ToBool),
       Make("render.smoothing_min_cutoff", "float", "1.0", "One-Euro minimum cutoff, Hz (lower = smoother)", &ServerConfig::smoothing_min_cutoff, ToFloat),
       Make("render.smoothing_beta", "float", "0.3", "One-Euro speed coefficient (higher = less lag)", &ServerConfig::smoothing_beta, ToFloat),
+      Make("render.backend", "string", "auto", "auto (OpenGL on a hardware GPU, else CPU), gl or cpu", &ServerConfig::render_backend, kStr),
       Make("render.threads", "int", "0", "CPU renderer threads per avatar (0 = all cores)", &ServerConfig::render_threads, ToInt),
       Make("encode.bitrate_kbps", "int", "2500", "H.264 CBR bitrate per stream", &ServerConfig::bitrate_kbps, ToInt),
       Make("encode.vbv_frames", "float", "1.5", "H.264 VBV buffer in frame-times of the bitrate", &ServerConfig::vbv_frames, ToFloat),
@@ -239,6 +240,9 @@ Status ServerConfig::Validate() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) return bad("encode.jpeg_quality", "outside 1..100");
   if (bitrate_kbps < 50) return bad("encode.bitrate_kbps", "below 50");
   if (recording_flush_frames < 1) return bad("recording.flush_frames", "below 1");
+  if (render_backend != "auto" && render_backend != "gl" && render_backend != "cpu") {
+    return bad("render.backend", "'" + render_backend + "' is not auto, gl or cpu");
+  }
   if (max_active_rooms < 0) return bad("server.max_active_rooms", "below 0");
   if (!(ready_below > 0 && ready_below <= 1)) return bad("server.ready_below", "outside (0, 1]");
   if (drain_timeout_s < 0 || drain_timeout_s > 3600) return bad("server.drain_timeout_s", "outside 0..3600");

@@ -77,6 +77,7 @@ struct ServerConfig {
   float smoothing_min_cutoff = 1.0f;
   float smoothing_beta = 0.3f;
   int render_threads = 0;
+  std::string render_backend = "auto";
   // encode.*
   int bitrate_kbps = 2500;
   float vbv_frames = 1.5f;

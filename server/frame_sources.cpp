@@ -9,6 +9,7 @@
 #include <splatcast/mapper/frame_mapper.h>
 #include <splatcast/mapper/regressor.h>
 #include <splatcast/render/renderer.h>
+#include <splatcast/render_gl/gl_renderer.h>
 #include <splatcast/scene/camera.h>
 #include <splatcast/scene/thread_pool.h>
 #include <splatcast/synth/head_model.h>
@@ -16,19 +17,24 @@
 namespace splatcast::server {
 namespace {
 
-// mapper -> FLAME -> binding -> CPU renderer, on the pipeline thread.
+// mapper -> FLAME -> (binding) -> renderer, on the pipeline thread. On the GL backend the
+// binding runs on the GPU: only the posed vertices are uploaded per frame.
 class AvatarFrameSource final : public pipeline::FrameSource {
  public:
-  AvatarFrameSource(std::unique_ptr<avatar::AnimatedAvatar> animated, mapper::FrameMapper mapper, int threads,
-                    float default_distance)
-      : animated_(std::move(animated)), mapper_(std::move(mapper)), pool_(std::make_unique<scene::ThreadPool>(threads)),
-        renderer_(render::CreateCpuRenderer({.pool = pool_.get()})), default_distance_(default_distance) {}
+  AvatarFrameSource(std::unique_ptr<avatar::AnimatedAvatar> animated, mapper::FrameMapper mapper,
+                    std::unique_ptr<scene::ThreadPool> pool, render_gl::Backend backend, float default_distance)
+      : animated_(std::move(animated)), mapper_(std::move(mapper)), pool_(std::move(pool)),
+        backend_(std::move(backend)), default_distance_(default_distance) {}
 
   Status Render(const arkit::BlendshapeFrame& frame, const pipeline::ViewParams& view, int width, int height,
                 core::Image* out) override {
     mapper_.Map(frame, flame_);
     const auto pose = flame_.FullPose();
-    SPLATCAST_RETURN_IF_ERROR(animated_->SetFrame(flame_.Expr(), pose, flame_.translation, pool_.get()));
+    if (backend_.gl) {
+      SPLATCAST_RETURN_IF_ERROR(animated_->PoseMesh(flame_.Expr(), pose, flame_.translation));
+    } else {
+      SPLATCAST_RETURN_IF_ERROR(animated_->SetFrame(flame_.Expr(), pose, flame_.translation, pool_.get()));
+    }
     scene::OrbitCamera o;
     o.yaw_degrees = view.yaw_deg;
     o.pitch_degrees = view.pitch_deg;
@@ -37,14 +43,15 @@ class AvatarFrameSource final : public pipeline::FrameSource {
     o.width = width;
     o.height = height;
     out->Resize(width, height, 3);
-    return renderer_->Render(animated_->cloud(), o.ToCamera(), options_, {.image = out});
+    if (backend_.gl) return backend_.gl->RenderAvatar(animated_->vertices(), o.ToCamera(), options_, {.image = out});
+    return backend_.renderer->Render(animated_->cloud(), o.ToCamera(), options_, {.image = out});
   }
 
  private:
   std::unique_ptr<avatar::AnimatedAvatar> animated_;
   mapper::FrameMapper mapper_;
   std::unique_ptr<scene::ThreadPool> pool_;
-  std::unique_ptr<render::Renderer> renderer_;
+  render_gl::Backend backend_;
   render::RenderOptions options_;
   mapper::FlameFrame flame_;
   float default_distance_;
@@ -72,6 +79,23 @@ Result<mapper::Regressor> GroundTruthMapper(const flame::FlameModel& model) {
   return mapper::Regressor::FromLinear(w, Eigen::VectorXd::Zero(ne + 3));
 }
 
+// "auto" takes OpenGL only on a hardware GPU: a software rasterizer (llvmpipe, softpipe, OSMesa)
+// competes for the same cores and is slower than the CPU tile renderer.
+Result<render_gl::Backend> SelectBackend(const std::string& name, scene::ThreadPool* pool) {
+  auto backend = render_gl::CreateRenderer(name, {.pool = pool});
+  if (!backend || name != "auto" || !backend->gl) return backend;
+  const std::string& d = backend->gl->description();
+  bool software = backend->gl->platform() == "osmesa" || d.find("llvmpipe") != std::string::npos ||
+                  d.find("softpipe") != std::string::npos || d.find("swrast") != std::string::npos;
+  if (!software) return backend;
+  SPLATCAST_LOG_INFO("server", "render.backend auto: OpenGL is software only ({}); using the CPU renderer", d);
+  render_gl::Backend cpu;
+  cpu.renderer = render::CreateCpuRenderer({.pool = pool});
+  cpu.name = "cpu";
+  cpu.fallback_reason = "software OpenGL only: " + d;
+  return cpu;
+}
+
 }  // namespace
 
 Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfig& a, const ServerConfig& config) {
@@ -93,9 +117,20 @@ Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfi
   auto animated = avatar::AnimatedAvatar::Create(std::move(*av), shared);
   if (!animated) return Unexpected(animated.error().WithContext(where));
   float distance = a.camera_distance > 0 ? a.camera_distance : 1.0f;
-  auto src = std::make_unique<AvatarFrameSource>(std::move(*animated), std::move(*fm), config.render_threads, distance);
-  SPLATCAST_LOG_INFO("server", "{}: Gaussian avatar from {} ({} mapper) ready in {} ms", where, a.avatar_dir,
-                     a.mapper.empty() ? "ground-truth" : a.mapper,
+  auto pool = std::make_unique<scene::ThreadPool>(config.render_threads);
+  auto backend = SelectBackend(config.render_backend, pool.get());
+  if (!backend) return Unexpected(backend.error().WithContext(where));
+  if (backend->gl) {
+    const auto& f = shared->faces;
+    auto st = backend->gl->SetAvatar((*animated)->avatar(), std::span<const int32_t>(f.data(), size_t(f.size())),
+                                     shared->NumVertices());
+    if (!st) return Unexpected(st.error().WithContext(where));
+  }
+  std::string backend_name = backend->gl ? "gl: " + backend->gl->description() : "cpu";
+  auto src = std::make_unique<AvatarFrameSource>(std::move(*animated), std::move(*fm), std::move(pool), std::move(*backend),
+                                                 distance);
+  SPLATCAST_LOG_INFO("server", "{}: Gaussian avatar from {} ({} mapper, renderer {}) ready in {} ms", where, a.avatar_dir,
+                     a.mapper.empty() ? "ground-truth" : a.mapper, backend_name,
                      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count());
   return std::unique_ptr<pipeline::FrameSource>(std::move(src));
 }

@@ -37,7 +37,7 @@ struct ConfigInputs {
   std::vector<std::string> overrides;
   int port = -1;
   int fps = 0;
-  std::string bind, static_dir, log_level;
+  std::string bind, static_dir, log_level, renderer;
 };
 
 // The file (or the demo), then --set overrides, then the dedicated flags; demo assets prepared
@@ -63,6 +63,7 @@ Result<server::ServerConfig> EffectiveConfig(const ConfigInputs& in, int* exit_c
   if (!in.static_dir.empty()) config.static_dir = in.static_dir;
   if (in.fps > 0) config.fps = in.fps;
   if (!in.log_level.empty()) config.log_level = in.log_level;
+  if (!in.renderer.empty()) config.render_backend = in.renderer;
   if (in.demo) {
     if (auto st = server::PrepareDemo(&config); !st) {
       *exit_code = kExitStartup;
@@ -87,6 +88,7 @@ int main(int argc, char** argv) {
   app.add_option("--bind", in.bind, "server.bind");
   app.add_option("--static-dir", in.static_dir, "server.static_dir");
   app.add_option("--fps", in.fps, "render.fps");
+  app.add_option("--renderer", in.renderer, "render.backend: auto (OpenGL on a hardware GPU, else CPU), gl or cpu");
   app.add_option("--log-level", in.log_level, "log.level: debug, info, warn, error, off");
   app.add_option("--ready-file", ready_file, "write 'port=N' here once serving (for scripts and tests)");
   app.add_flag("--print-config", print_config, "print the effective configuration and exit");

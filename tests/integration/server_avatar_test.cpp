@@ -55,8 +55,12 @@ core::Image Settle(client::Viewer& v, uint32_t stream, int frames = 12) {
   return v.last_image(stream);
 }
 
-TEST(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEveryProtocol) {
-  fs::path dir = Scratch("avatar_stream");
+// Param: render.backend. "gl" runs the OpenGL compute renderer (Mesa llvmpipe here).
+class GaussianAvatarStream : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEveryProtocol) {
+  const std::string backend = GetParam();
+  fs::path dir = Scratch("avatar_stream_" + backend);
   fs::path model = dir / "model.npz", avatar = dir / "avatar";
   ASSERT_EQ(RunCommand(Tool() + " -q synth model --out " + model.string() + " > /dev/null"), 0);
   ASSERT_EQ(RunCommand(Tool() + " -q synth avatar --model " + model.string() + " --out " + avatar.string() +
@@ -65,8 +69,8 @@ TEST(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEvery
   std::vector<Listener> listeners = {{"facecap", FreeUdpPort()}, {"vmc", FreeUdpPort()},
                                      {"livelink", FreeUdpPort()}, {"ifacialmocap", FreeUdpPort()}};
   std::string yaml = "server:\n  bind: 127.0.0.1\n  port: " + std::to_string(FreeTcpPort()) +
-                     "\n  stats_interval_s: 0\nrender:\n  width: 256\n  height: 256\n  fps: 30\n"
-                     "encode:\n  bitrate_kbps: 4000\n"
+                     "\n  stats_interval_s: 0\nrender:\n  width: 256\n  height: 256\n  fps: 30\n  backend: " + backend +
+                     "\nencode:\n  bitrate_kbps: 4000\n"
                      "rooms:\n  - id: main\n    avatars:\n      - id: head\n        source: avatar\n"
                      "        avatar_dir: " + avatar.string() + "\n        model: " + model.string() +
                      "\ningest:\n  listeners:\n";
@@ -94,6 +98,9 @@ TEST(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEvery
   std::vector<Way> ways;
   if (HaveOscsend()) ways.push_back({listeners[0], false});  // liblo's oscsend, as Face Cap
   for (const auto& l : listeners) ways.push_back({l, true});  // `splatcast replay --as <protocol>`
+  // llvmpipe renders a few frames per second on two shared cores: the protocols are the CPU
+  // run's business, the GL run checks the backend with two of them.
+  if (backend == "gl") ways.resize(2);
   for (const auto& [l, replay] : ways) {
     std::string how = l.protocol + (replay ? " (replay)" : " (oscsend)");
     ASSERT_TRUE(DriveMocap(l.protocol, l.port, {{"jawOpen", 1.0f}}, replay, dir)) << how;
@@ -116,8 +123,13 @@ TEST(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEvery
     ASSERT_TRUE(DriveMocap(l.protocol, l.port, {{"eyeBlinkLeft", 0.0f}}, replay, dir)) << how;
     EXPECT_LT(Diff(neutral, Settle(**v, stream, 20), 30).changed, 30) << how << ": back to neutral";
   }
+  EXPECT_NE(server->Log().find(backend == "gl" ? "renderer gl:" : "renderer cpu"), std::string::npos)
+      << "rendered on the requested backend\n" << server->Log();
   EXPECT_EQ(server->Stop(), 0);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, GaussianAvatarStream, ::testing::Values("cpu", "gl"),
+                         [](const auto& info) { return info.param; });
 
 TEST(TlsServing, HttpsAndWssWithACertificateFromTheConfig) {
   fs::path dir = Scratch("tls");
