@@ -55,8 +55,8 @@ inline constexpr int kBlendChunk = 64;
 // Per-tile accumulation state, kTileSize x kTileSize pixels, row-major, plus the AVX-512
 // blend's per-round splat data.
 struct alignas(64) TileState {
-  float t[256];        // running transmittance; 0 once the pixel stopped
-  float t_final[256];  // transmittance at the stop
+  float t[256];        // running transmittance (scalar / AVX2: 0 once the pixel stopped)
+  float t_final[256];  // final transmittance: at the stop, or after the last splat
   float r[256], g[256], b[256];
   alignas(64) float head[kBlendChunk][8];  // per splat of a round: u, -A/2, -, -, o, r, g, b
   alignas(64) float q[kBlendChunk][16];    // per splat and row: -B dy
@@ -64,7 +64,8 @@ struct alignas(64) TileState {
 };
 
 // Blends splats[order[0..count)] (front to back) into a fresh tile whose origin is (ox, oy) and
-// whose valid size is w x h. Returns the number of pixel evaluations done.
+// whose valid size is w x h; leaves t_final, r, g, b. Returns the pixel evaluations done,
+// counting every SIMD lane.
 int64_t BlendTileScalar(const Splat* splats, const uint32_t* order, int count, int ox, int oy,
                         int w, int h, TileState* state);
 int64_t BlendTileAvx2(const Splat* splats, const uint32_t* order, int count, int ox, int oy,
