@@ -18,6 +18,14 @@ struct Splat {
 #define COUNT_NON_FINITE 2
 #define COUNT_EVALUATIONS 3
 
+// Work-group barrier that also orders shared-memory writes (barrier() alone does for shared
+// variables in recent GLSL specs; the explicit memory barrier costs nothing and keeps older
+// drivers honest).
+void GroupSync() {
+  memoryBarrierShared();
+  barrier();
+}
+
 // Bit test instead of isinf/isnan, which compilers may fold away under fast maths.
 bool Finite(float x) { return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u; }
 

@@ -9,7 +9,7 @@ shared uint s_subgroup_sums[64];
 uint GroupExclusiveScan(uint v, out uint total) {
   uint exclusive = subgroupExclusiveAdd(v);
   if (gl_SubgroupInvocationID == gl_SubgroupSize - 1u) s_subgroup_sums[gl_SubgroupID] = exclusive + v;
-  barrier();
+  GroupSync();
   if (gl_SubgroupID == 0u) {
     bool lane = gl_SubgroupInvocationID < gl_NumSubgroups;
     uint w = lane ? s_subgroup_sums[gl_SubgroupInvocationID] : 0u;
@@ -18,10 +18,10 @@ uint GroupExclusiveScan(uint v, out uint total) {
     if (lane) s_subgroup_sums[gl_SubgroupInvocationID] = before;
     if (gl_SubgroupInvocationID == 0u) s_subgroup_sums[63] = all_sum;
   }
-  barrier();
+  GroupSync();
   total = s_subgroup_sums[63];
   uint result = exclusive + s_subgroup_sums[gl_SubgroupID];
-  barrier();  // s_subgroup_sums may be reused right after
+  GroupSync();  // s_subgroup_sums may be reused right after
   return result;
 }
 #else
@@ -30,16 +30,16 @@ shared uint s_scan[256];
 uint GroupExclusiveScan(uint v, out uint total) {
   uint t = gl_LocalInvocationIndex;
   s_scan[t] = v;
-  barrier();
+  GroupSync();
   for (uint off = 1u; off < 256u; off <<= 1) {
     uint add = t >= off ? s_scan[t - off] : 0u;
-    barrier();
+    GroupSync();
     s_scan[t] += add;
-    barrier();
+    GroupSync();
   }
   uint inclusive = s_scan[t];
   total = s_scan[255];
-  barrier();  // s_scan may be reused right after
+  GroupSync();  // s_scan may be reused right after
   return inclusive - v;
 }
 #endif

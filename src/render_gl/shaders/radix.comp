@@ -42,14 +42,14 @@ void main() {
   if (block >= blocks) return;  // the whole group leaves together
   uint t = gl_LocalInvocationIndex;
   if (t < DIGITS) s_hist[t] = 0u;
-  barrier();
+  GroupSync();
   uvec2 c;
   CountDigits(block * BLOCK + t * ITEMS, n, c);
   for (uint d = 0u; d < DIGITS; ++d) {
     uint k = Count(c, d);
     if (k != 0u) atomicAdd(s_hist[d], k);
   }
-  barrier();
+  GroupSync();
   if (t < DIGITS) hist[t * blocks + block] = s_hist[t];
 }
 
@@ -67,7 +67,7 @@ void main() {
   uvec2 c;
   CountDigits(base, n, c);
   for (uint d = 0u; d < DIGITS; ++d) s_rank[d * 256u + t] = Count(c, d);
-  barrier();
+  GroupSync();
   // Exclusive scan of the table in [digit][invocation] order; invocation t scans entries
   // [16 t, 16 t + 16) and the group scan adds what comes before.
   uint run = 0u;
@@ -79,11 +79,11 @@ void main() {
   uint total;
   uint before = GroupExclusiveScan(run, total);
   for (uint e = 0u; e < DIGITS; ++e) s_rank[t * DIGITS + e] += before;
-  barrier();
+  GroupSync();
   // The global table already counts the smaller digits of every block: keep only the rank
   // among this block's keys of the same digit.
   if (t < DIGITS) s_digit_start[t] = s_rank[t * 256u];
-  barrier();
+  GroupSync();
   for (uint j = 0u; j < ITEMS; ++j) {
     uint i = base + j;
     if (i >= n) break;

@@ -39,9 +39,9 @@ void main() {
   if (t == 0u) s_evals = 0u;
   for (uint start = range.x; start < range.y; start += uint(BATCH)) {
     if (t == 0u) s_done = 0u;
-    barrier();
+    GroupSync();
     if (done) atomicAdd(s_done, 1u);
-    barrier();
+    GroupSync();
     if (s_done == uint(BATCH)) break;  // the same value in every invocation
     uint k = start + t;
     if (k < range.y) {
@@ -51,7 +51,7 @@ void main() {
       s_conic[t] = s.conic_opacity;
       s_color[t] = s.color;
     }
-    barrier();
+    GroupSync();
     uint count = min(uint(BATCH), range.y - start);
     uvec2 up = uvec2(pix);
     for (uint j = 0u; !done && j < count; ++j) {
@@ -76,10 +76,10 @@ void main() {
       C += s_color[j].rgb * (alpha * T);
       T = next;
     }
-    barrier();  // before the next batch overwrites shared memory
+    GroupSync();  // before the next batch overwrites shared memory
   }
   atomicAdd(s_evals, evals);
-  barrier();
+  GroupSync();
   if (t == 0u) atomicAdd(counts[COUNT_EVALUATIONS], s_evals);
   if (!inside) return;
   vec3 rgb = C + T * u_background;
