@@ -10,6 +10,8 @@
 #include <set>
 #include <thread>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include <splatcast/arkit/blendshapes.h>
 #include <splatcast/auth/token.h>
 #include <splatcast/core/log.h>
@@ -1257,6 +1259,15 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
 }  // namespace
 
 Result<std::unique_ptr<Daemon>> Daemon::Start(const ServerConfig& config, const DaemonOptions& options) {
+  // libprotobuf logs one stderr line for every string field with invalid UTF-8 it is asked to
+  // parse: from untrusted clients that is a log flood at message rate. The parse still fails and
+  // is counted (splatcast_protocol_errors_total{reason="parse"}); keep only fatal lines.
+  google::protobuf::SetLogHandler([](google::protobuf::LogLevel level, const char* file, int line,
+                                     const std::string& message) {
+    if (level >= google::protobuf::LOGLEVEL_FATAL) {
+      SPLATCAST_LOG_ERROR("protobuf", "{}:{}: {}", file, line, message);
+    }
+  });
   SPLATCAST_RETURN_IF_ERROR(config.Validate());
   auto d = std::make_unique<DaemonImpl>(config, options);
   SPLATCAST_RETURN_IF_ERROR(d->Init());

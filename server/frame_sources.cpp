@@ -79,23 +79,6 @@ Result<mapper::Regressor> GroundTruthMapper(const flame::FlameModel& model) {
   return mapper::Regressor::FromLinear(w, Eigen::VectorXd::Zero(ne + 3));
 }
 
-// "auto" takes OpenGL only on a hardware GPU: a software rasterizer (llvmpipe, softpipe, OSMesa)
-// competes for the same cores and is slower than the CPU tile renderer.
-Result<render_gl::Backend> SelectBackend(const std::string& name, scene::ThreadPool* pool) {
-  auto backend = render_gl::CreateRenderer(name, {.pool = pool});
-  if (!backend || name != "auto" || !backend->gl) return backend;
-  const std::string& d = backend->gl->description();
-  bool software = backend->gl->platform() == "osmesa" || d.find("llvmpipe") != std::string::npos ||
-                  d.find("softpipe") != std::string::npos || d.find("swrast") != std::string::npos;
-  if (!software) return backend;
-  SPLATCAST_LOG_INFO("server", "render.backend auto: OpenGL is software only ({}); using the CPU renderer", d);
-  render_gl::Backend cpu;
-  cpu.renderer = render::CreateCpuRenderer({.pool = pool});
-  cpu.name = "cpu";
-  cpu.fallback_reason = "software OpenGL only: " + d;
-  return cpu;
-}
-
 }  // namespace
 
 Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfig& a, const ServerConfig& config) {
@@ -118,7 +101,8 @@ Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfi
   if (!animated) return Unexpected(animated.error().WithContext(where));
   float distance = a.camera_distance > 0 ? a.camera_distance : 1.0f;
   auto pool = std::make_unique<scene::ThreadPool>(config.render_threads);
-  auto backend = SelectBackend(config.render_backend, pool.get());
+  // "auto" takes OpenGL only on a hardware GPU: llvmpipe would compete for the same cores.
+  auto backend = render_gl::CreateRenderer(config.render_backend, {.pool = pool.get()});
   if (!backend) return Unexpected(backend.error().WithContext(where));
   if (backend->gl) {
     const auto& f = shared->faces;
