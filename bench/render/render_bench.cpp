@@ -97,7 +97,8 @@ std::unique_ptr<avatar::AnimatedAvatar> DemoAvatar(int gaussians) {
   return anim ? std::move(*anim) : nullptr;
 }
 
-// Args: image side, Gaussian count, threads (0 = all cores).
+// Args: image side, Gaussian count, threads (0 = all cores), SIMD path (0 = best, 1 = AVX2,
+// 2 = scalar: the figures for machines without AVX-512).
 void BM_DemoAvatarFrame(benchmark::State& state) {
   const int side = int(state.range(0));
   auto anim = DemoAvatar(int(state.range(1)));
@@ -106,7 +107,10 @@ void BM_DemoAvatarFrame(benchmark::State& state) {
     return;
   }
   scene::ThreadPool pool(int(state.range(2)));
-  auto renderer = render::CreateCpuRenderer({.pool = &pool});
+  const render::CpuSimd simd = state.range(3) == 1   ? render::CpuSimd::kAvx2
+                               : state.range(3) == 2 ? render::CpuSimd::kScalar
+                                                     : render::CpuSimd::kBest;
+  auto renderer = render::CreateCpuRenderer({.pool = &pool, .simd = simd});
   scene::OrbitCamera orbit;
   orbit.width = orbit.height = side;
   orbit.radius = 0.7f;  // the head fills most of the frame at fovy 20
@@ -142,13 +146,14 @@ void BM_DemoAvatarFrame(benchmark::State& state) {
   state.SetLabel(std::string(renderer->Name()) + " demo avatar");
 }
 BENCHMARK(BM_DemoAvatarFrame)
-    ->ArgNames({"side", "gaussians", "threads"})
-    ->Args({256, 100000, 0})
-    ->Args({512, 100000, 0})
-    ->Args({1024, 100000, 0})
-    ->Args({512, 25000, 0})
-    ->Args({512, 400000, 0})
-    ->Args({512, 100000, 1})
+    ->ArgNames({"side", "gaussians", "threads", "simd"})
+    ->Args({256, 100000, 0, 0})
+    ->Args({512, 100000, 0, 0})
+    ->Args({1024, 100000, 0, 0})
+    ->Args({512, 25000, 0, 0})
+    ->Args({512, 400000, 0, 0})
+    ->Args({512, 100000, 1, 0})
+    ->Args({512, 100000, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime();

@@ -150,79 +150,136 @@ __attribute__((target("avx2,fma"))) static inline uint32_t VectorMask(const Spla
   return left | (right << 16);  // bit r: left half of row r; bit 16 + r: right half
 }
 
-__attribute__((target("avx2,fma"))) int64_t BlendTileAvx2(const Splat* splats,
-                                                               const uint32_t* order, int count,
-                                                               int ox, int oy, int w, int h,
-                                                               TileState* s) {
-  InitTile(w, h, s);
-  // Bit v of `live` is set while some pixel of 8-pixel vector v (layout of VectorMask) runs.
-  uint32_t live = 0;
-  for (int v = 0; v < 32; ++v) {
-    int row = v & 15, x0 = (v >> 4) * 8;
-    if (row < h && x0 < w) live |= 1u << v;
-  }
-  int64_t vector_evals = 0;
-  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256 zero = _mm256_setzero_ps();
-  const __m256 one = _mm256_set1_ps(1.0f);
-  const __m256 amax = _mm256_set1_ps(kAlphaMax);
-  const __m256 amin = _mm256_set1_ps(kAlphaMin);
-  const __m256 tmin = _mm256_set1_ps(kTMin);
-  alignas(32) float qs[16], cs[16];
-  for (int n = 0; n < count && live != 0; ++n) {
-    if (n + kPrefetch < count) Prefetch(splats + order[n + kPrefetch]);
-    const Splat& g = splats[order[n]];
-    const int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < h ? g.y1 - oy : h;
-    if (ys >= ye) continue;
-    uint32_t todo = VectorMask(g, ox, oy, ys, ye, qs, cs) & live;
-    if (!todo) continue;
-    const __m256 pa = _mm256_set1_ps(g.pa);
-    const __m256 opacity = _mm256_set1_ps(g.opacity);
-    const __m256 cr = _mm256_set1_ps(g.r), cg = _mm256_set1_ps(g.g), cb = _mm256_set1_ps(g.b);
-    const __m256 du0 = _mm256_sub_ps(_mm256_set1_ps(g.u - float(ox)), lane);
-    const __m256 du1 = _mm256_sub_ps(du0, _mm256_set1_ps(8.0f));
-    while (todo) {
-      const int v = __builtin_ctz(todo);
-      todo &= todo - 1;
-      ++vector_evals;
-      const int row = v & 15, col = (v >> 4) * 8;
-      const int i = row * 16 + col;
-      const __m256 dx = col ? du1 : du0;
-      // power = -0.5 * (A dx^2 + C dy^2) - B dx dy
-      const __m256 power = _mm256_fmadd_ps(
-          _mm256_fmadd_ps(pa, dx, _mm256_broadcast_ss(qs + row)), dx, _mm256_broadcast_ss(cs + row));
-      const __m256 alpha = _mm256_min_ps(amax, _mm256_mul_ps(opacity, ExpNonPositive(power)));
-      const __m256 valid = _mm256_and_ps(_mm256_cmp_ps(power, zero, _CMP_LE_OQ),
-                                         _mm256_cmp_ps(alpha, amin, _CMP_GE_OQ));
-      if (_mm256_testz_ps(valid, valid)) continue;
-      const __m256 t = _mm256_load_ps(s->t + i);
-      const __m256 next = _mm256_mul_ps(t, _mm256_sub_ps(one, alpha));
-      const __m256 ge = _mm256_cmp_ps(next, tmin, _CMP_GE_OQ);
-      const __m256 blend = _mm256_and_ps(valid, ge);
-      const __m256 stop =
-          _mm256_and_ps(_mm256_andnot_ps(ge, valid), _mm256_cmp_ps(t, zero, _CMP_GT_OQ));
-      const __m256 wgt = _mm256_and_ps(blend, _mm256_mul_ps(alpha, t));
-      _mm256_store_ps(s->r + i, _mm256_fmadd_ps(cr, wgt, _mm256_load_ps(s->r + i)));
-      _mm256_store_ps(s->g + i, _mm256_fmadd_ps(cg, wgt, _mm256_load_ps(s->g + i)));
-      _mm256_store_ps(s->b + i, _mm256_fmadd_ps(cb, wgt, _mm256_load_ps(s->b + i)));
-      // t <- blend ? next : (stop ? 0 : t)
-      __m256 tn = _mm256_blendv_ps(t, next, blend);
-      tn = _mm256_andnot_ps(stop, tn);
-      _mm256_store_ps(s->t + i, tn);
-      if (!_mm256_testz_ps(stop, stop)) {
-        _mm256_store_ps(s->t_final + i, _mm256_blendv_ps(_mm256_load_ps(s->t_final + i), t, stop));
-        if (_mm256_movemask_ps(_mm256_cmp_ps(tn, zero, _CMP_EQ_OQ)) == 0xff) live &= ~(1u << v);
-      }
-    }
-  }
-  for (int i = 0; i < 256; i += 8) {
-    const __m256 t = _mm256_load_ps(s->t + i);
-    const __m256 running = _mm256_cmp_ps(t, zero, _CMP_GT_OQ);
-    _mm256_store_ps(s->t_final + i, _mm256_blendv_ps(_mm256_load_ps(s->t_final + i), t, running));
-  }
-  return vector_evals * 8;
+// AVX2: the AVX-512 scheme (see below) on 8-pixel half rows: per round of kBlendChunk splats,
+// VectorMask gives each splat's half rows and row terms, the masks are transposed into per half
+// row lists, and each half row is blended with its state in registers, two at a time.
+struct HalfRow {
+  __m256 t, cr, cg, cb, live;  // live: all-ones lanes still blending
+};
+
+__attribute__((target("avx2,fma"))) static inline __attribute__((always_inline)) void
+BlendRecord8(const float* g, const float* q, const float* c, __m256 px, HalfRow* st) {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 dx = _mm256_sub_ps(_mm256_set1_ps(g[0]), px);
+  const __m256 power = _mm256_fmadd_ps(
+      _mm256_fmadd_ps(_mm256_set1_ps(g[1]), dx, _mm256_broadcast_ss(q)), dx,
+      _mm256_broadcast_ss(c));
+  const __m256 alpha = _mm256_min_ps(_mm256_set1_ps(kAlphaMax),
+                                     _mm256_mul_ps(_mm256_set1_ps(g[4]), ExpNonPositive(power)));
+  const __m256 valid = _mm256_and_ps(
+      st->live, _mm256_and_ps(_mm256_cmp_ps(power, zero, _CMP_LE_OQ),
+                              _mm256_cmp_ps(alpha, _mm256_set1_ps(kAlphaMin), _CMP_GE_OQ)));
+  const __m256 next = _mm256_mul_ps(st->t, _mm256_sub_ps(one, alpha));
+  const __m256 ge = _mm256_cmp_ps(next, _mm256_set1_ps(kTMin), _CMP_GE_OQ);
+  const __m256 blend = _mm256_and_ps(valid, ge);
+  const __m256 wgt = _mm256_and_ps(blend, _mm256_mul_ps(alpha, st->t));
+  st->cr = _mm256_fmadd_ps(_mm256_set1_ps(g[5]), wgt, st->cr);
+  st->cg = _mm256_fmadd_ps(_mm256_set1_ps(g[6]), wgt, st->cg);
+  st->cb = _mm256_fmadd_ps(_mm256_set1_ps(g[7]), wgt, st->cb);
+  st->t = _mm256_blendv_ps(st->t, next, blend);
+  st->live = _mm256_andnot_ps(_mm256_andnot_ps(ge, valid), st->live);  // stopped lanes leave
 }
 
+__attribute__((target("avx2,fma"))) static inline HalfRow LoadHalfRow(const TileState* s, int v,
+                                                                      __m256 live) {
+  const int i = (v & 15) * 16 + (v >> 4) * 8;
+  return HalfRow{_mm256_load_ps(s->t + i), _mm256_load_ps(s->r + i), _mm256_load_ps(s->g + i),
+                 _mm256_load_ps(s->b + i), live};
+}
+
+__attribute__((target("avx2,fma"))) static inline void StoreHalfRow(const HalfRow& st, int v,
+                                                                    TileState* s, __m256* live,
+                                                                    uint32_t* vec_live) {
+  const int i = (v & 15) * 16 + (v >> 4) * 8;
+  _mm256_store_ps(s->t + i, st.t);
+  _mm256_store_ps(s->r + i, st.cr);
+  _mm256_store_ps(s->g + i, st.cg);
+  _mm256_store_ps(s->b + i, st.cb);
+  live[v] = st.live;
+  if (_mm256_movemask_ps(st.live) == 0) *vec_live &= ~(1u << v);
+}
+
+__attribute__((target("avx2,fma"))) int64_t BlendTileAvx2(const Splat* splats,
+                                                          const uint32_t* order, int count,
+                                                          int ox, int oy, int w, int h,
+                                                          TileState* s) {
+  static_assert(kBlendChunk == 64, "half-row lists are 64-bit masks over a round's splats");
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 px_half[2] = {_mm256_add_ps(_mm256_set1_ps(float(ox)), lane),
+                             _mm256_add_ps(_mm256_set1_ps(float(ox + 8)), lane)};
+  // Half row v: row v & 15, columns 8 (v >> 4) + [0, 8) (VectorMask's layout).
+  uint32_t vec_live = 0;
+  alignas(32) __m256 live[32];
+  for (int v = 0; v < 32; ++v) {
+    const int row = v & 15, x0 = (v >> 4) * 8;
+    const __m256i cols =
+        _mm256_add_epi32(_mm256_set1_epi32(x0), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    live[v] = _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(w), cols));
+    if (row < h && x0 < w) vec_live |= 1u << v;
+  }
+  for (int i = 0; i < 256; i += 8) {
+    _mm256_store_ps(s->t + i, _mm256_set1_ps(1.0f));
+    _mm256_store_ps(s->r + i, _mm256_setzero_ps());
+    _mm256_store_ps(s->g + i, _mm256_setzero_ps());
+    _mm256_store_ps(s->b + i, _mm256_setzero_ps());
+  }
+  int64_t records = 0;
+  for (int base = 0; base < count && vec_live != 0; base += kBlendChunk) {
+    const int end = count - base < kBlendChunk ? count : base + kBlendChunk;
+    uint64_t splats_of[32] = {};
+    for (int n = base; n < end; ++n) {
+      if (n + kPrefetch < count) Prefetch(splats + order[n + kPrefetch]);
+      const int j = n - base;
+      const Splat& g = splats[order[n]];
+      const int ys = g.y0 > oy ? g.y0 - oy : 0, ye = g.y1 - oy < h ? g.y1 - oy : h;
+      if (ys >= ye) continue;
+      uint32_t m = VectorMask(g, ox, oy, ys, ye, s->q[j], s->c[j]) & vec_live;
+      if (m == 0) continue;
+      _mm256_store_ps(s->head[j], _mm256_loadu_ps(&g.u));
+      for (; m != 0; m &= m - 1) splats_of[__builtin_ctz(m)] |= uint64_t(1) << j;
+    }
+    int vecs[32], nvecs = 0;
+    for (uint32_t todo = vec_live; todo != 0; todo &= todo - 1) {
+      const int v = __builtin_ctz(todo);
+      if (splats_of[v] != 0) vecs[nvecs++] = v;
+    }
+    for (int k = 0; k < nvecs; k += 2) {
+      const int va = vecs[k], vb = k + 1 < nvecs ? vecs[k + 1] : -1;
+      HalfRow a = LoadHalfRow(s, va, live[va]);
+      uint64_t ba = splats_of[va];
+      const __m256 pxa = px_half[va >> 4];
+      const int ra = va & 15;
+      if (vb >= 0) {
+        HalfRow b = LoadHalfRow(s, vb, live[vb]);
+        uint64_t bb = splats_of[vb];
+        const __m256 pxb = px_half[vb >> 4];
+        const int rb = vb & 15;
+        while ((ba != 0) & (bb != 0)) {
+          const int ja = __builtin_ctzll(ba), jb = __builtin_ctzll(bb);
+          BlendRecord8(s->head[ja], &s->q[ja][ra], &s->c[ja][ra], pxa, &a);
+          BlendRecord8(s->head[jb], &s->q[jb][rb], &s->c[jb][rb], pxb, &b);
+          records += 2;
+          ba = _mm256_movemask_ps(a.live) ? ba & (ba - 1) : 0;
+          bb = _mm256_movemask_ps(b.live) ? bb & (bb - 1) : 0;
+        }
+        for (; bb != 0; ++records) {
+          const int jb = __builtin_ctzll(bb);
+          BlendRecord8(s->head[jb], &s->q[jb][rb], &s->c[jb][rb], pxb, &b);
+          bb = _mm256_movemask_ps(b.live) ? bb & (bb - 1) : 0;
+        }
+        StoreHalfRow(b, vb, s, live, &vec_live);
+      }
+      for (; ba != 0; ++records) {
+        const int ja = __builtin_ctzll(ba);
+        BlendRecord8(s->head[ja], &s->q[ja][ra], &s->c[ja][ra], pxa, &a);
+        ba = _mm256_movemask_ps(a.live) ? ba & (ba - 1) : 0;
+      }
+      StoreHalfRow(a, va, s, live, &vec_live);
+    }
+  }
+  for (int i = 0; i < 256; i += 8) _mm256_store_ps(s->t_final + i, _mm256_load_ps(s->t + i));
+  return records * 8;
+}
 
 // ---------------------------------------------------------------------------------------------
 // AVX-512: one 16-pixel tile row per vector, with that row's running state in registers.
