@@ -5,9 +5,12 @@
 //   backend gl_bound  : posed vertices uploaded, binding + rendering on the GPU (SetAvatar /
 //                       RenderAvatar): what the daemon should use with GL
 // The reported time (manual time) is the render call; counters: fps (renders per second),
+// render_cpu_ms (CPU time of all threads in the render call),
 // frame_ms (FLAME [+ CPU binding] + render), stage times (GPU timestamps for GL), visible, pairs.
 // SPLATCAST_GL_PLATFORM (auto | egl-device | egl-surfaceless | osmesa) picks the GL context,
 // SPLATCAST_GL_BLEND_TILE (8 | 16) the blend tile size.
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -28,6 +31,14 @@ namespace splatcast {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// CPU time of every thread of the process (llvmpipe's workers included): what a frame costs on
+// an otherwise idle machine, and on a GPU the driver's CPU overhead.
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
 
 std::shared_ptr<flame::FlameModel> DemoModel() {
   static std::shared_ptr<flame::FlameModel> model = [] {
@@ -118,7 +129,8 @@ void BM_DemoAvatar(benchmark::State& state) {
       return;
     }
   }
-  double render_ms = 0, frame_ms = 0, pre = 0, sort = 0, blend = 0, visible = 0, pairs = 0;
+  double render_ms = 0, frame_ms = 0, cpu_ms = 0, pre = 0, sort = 0, blend = 0, visible = 0,
+         pairs = 0;
   int64_t frames = 0;
   for (auto _ : state) {
     const int i = int(frames);
@@ -138,10 +150,12 @@ void BM_DemoAvatar(benchmark::State& state) {
       break;
     }
     const auto t1 = Clock::now();
+    const double c1 = ProcessCpuMs();
     const Status st = backend == kGlBound
                           ? gl->RenderAvatar(anim->vertices(), cam, {}, {.image = &image})
                           : renderer->Render(anim->cloud(), cam, {}, {.image = &image});
     const auto t2 = Clock::now();
+    cpu_ms += ProcessCpuMs() - c1;
     if (!st) {
       state.SkipWithError(st.error().ToString().c_str());
       break;
@@ -162,6 +176,7 @@ void BM_DemoAvatar(benchmark::State& state) {
   state.counters["fps"] = 1000.0 * f / std::max(render_ms, 1e-9);
   state.counters["render_ms"] = render_ms / f;
   state.counters["frame_ms"] = frame_ms / f;
+  state.counters["render_cpu_ms"] = cpu_ms / f;
   state.counters["preprocess_ms"] = pre / f;
   state.counters["sort_ms"] = sort / f;
   state.counters["blend_ms"] = blend / f;
