@@ -2,11 +2,12 @@
 //   [bound avatar: face frames -> world Gaussians]
 //   preprocess (splat, depth bits, tiles touched) -> scan + compact the visible Gaussians
 //   -> stable radix sort by depth (8 passes of 4 bits) -> scan of tiles touched in depth order
-//   -> emit (tile, Gaussian) pairs -> stable radix sort by tile id (ceil(bits / 4) passes),
-//   which gives the reference's (tile, depth) order with ties by index -> tile ranges
-//   -> blend -> copy into a persistently mapped read-back buffer + fence.
+//   -> emit (blend tile, Gaussian) pairs for the tiles the alpha >= 1/255 ellipse meets
+//   -> stable radix sort by tile id (ceil(bits / 4) passes), which gives the reference's
+//   (tile, depth) order with ties by index -> tile ranges -> blend -> copy into a
+//   persistently mapped read-back buffer (the PBO) + fence.
 // Sorting by depth first (N keys) and then by tile (K pairs, few bits) costs 8N + 3K key moves
-// at 512^2 instead of the reference's 11K for 64-bit keys, with the same order.
+// instead of 11K-12K for the reference's 64-bit keys, with the same order.
 // The pair count is only known on the GPU: pair buffers have a capacity, the emit pass drops
 // what does not fit, and when the read-back count exceeds it the buffers grow and the frame is
 // dispatched again from the resident inputs (once, on the frames where the count jumps).
