@@ -205,7 +205,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
     auto server = transport::WebSocketServer::Start(so, this);
     if (!server) return Unexpected(server.error());
     server_ = std::move(*server);
-    ready_.store(true);
+    ready_.store(true, std::memory_order_release);
     housekeeping_ = std::thread([this] { Housekeeping(); });
     return Ok();
   }
@@ -492,7 +492,14 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   }
 
   // ---------------------------------------------------------------- transport::Handler
+  // The transport may call back before Init has stored server_ (it serves from inside Start);
+  // that window is a few instructions long, so the service thread just waits it out.
+  void AwaitStart() const {
+    while (!ready_.load(std::memory_order_acquire)) std::this_thread::yield();
+  }
+
   void OnOpen(SessionId id, const std::string& peer) override {
+    AwaitStart();
     {
       std::lock_guard lock(mutex_);
       sessions_[id].peer = peer;
@@ -527,11 +534,12 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       r.body = failed_.load() ? "failed\n" : "ok\n";
       return r;
     }
+    AwaitStart();
     if (path == "/readyz") {
       // Ready while this pod can take another room: started, healthy, not draining, not full.
       bool draining = drainer_.draining();
       lifecycle::Load load = CurrentLoad();
-      bool ready = ready_.load() && !failed_.load() && lifecycle::CanAcceptRoom(Limits(), load, draining);
+      bool ready = !failed_.load() && lifecycle::CanAcceptRoom(Limits(), load, draining);
       r.status = ready ? 200 : 503;
       r.body = ready ? "ready\n"
                      : draining ? "not ready: draining\n"
@@ -547,6 +555,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   }
 
   void OnMessage(SessionId id, std::span<const uint8_t> data, bool binary) override {
+    AwaitStart();
     v1::ClientMessage m;
     if (!binary) {
       ProtocolError(id, 0, v1::Error::CODE_BAD_MESSAGE, "text frames are not accepted: send binary ClientMessage protobufs", "text");
