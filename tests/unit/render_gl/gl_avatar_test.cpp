@@ -36,14 +36,18 @@ class GlAvatarTest : public ::testing::Test {
     animated_.reset();
     model_.reset();
   }
-  // Jaw open, so that teeth and the mouth interior are visible.
-  static void Pose(float amount) {
+  // Jaw open, so that teeth and the mouth interior are visible. mesh_only: FLAME without the
+  // CPU binding (AnimatedAvatar::PoseMesh), what the GPU-bound path needs.
+  static void Pose(float amount, bool mesh_only = false) {
     std::vector<float> expr(size_t(model_->NumExpr()), 0.0f);
     expr[0] = amount;
     expr[1] = -0.5f * amount;
     std::vector<float> pose(15, 0.0f);
     pose[6] = 0.25f * amount;
-    ASSERT_TRUE(animated_->SetFrame(expr, pose, std::vector<float>{0, 0, 0}).has_value());
+    const std::vector<float> translation = {0, 0, 0};
+    ASSERT_TRUE((mesh_only ? animated_->PoseMesh(expr, pose, translation)
+                           : animated_->SetFrame(expr, pose, translation))
+                    .has_value());
   }
   static scene::Camera View(int view) {
     scene::OrbitCamera orbit;
@@ -90,11 +94,13 @@ TEST_F(GlAvatarTest, GpuBindingMatchesCpuBinding) {
   auto cpu = render::CreateCpuRenderer({.threads = 2});
   const render::RenderOptions options;
   for (float amount : {0.0f, 1.0f}) {  // two poses: the per-frame upload really re-poses
-    Pose(amount);
     for (int view : {0, 3}) {
       const scene::Camera cam = View(view);
       render::FrameBuffer a, b;
+      // GL: FLAME only, binding on the GPU; CPU: FLAME + CPU binding of the same pose.
+      Pose(amount, /*mesh_only=*/true);
       ASSERT_TRUE(gl->RenderAvatar(animated_->vertices(), cam, options, {.frame = &a}).has_value());
+      Pose(amount);
       ASSERT_TRUE(cpu->Render(animated_->cloud(), cam, options, {.frame = &b}).has_value());
       const auto agree = splatcast::test::Compare(a.color, b.color);
       EXPECT_GE(agree.psnr, 45.0) << "pose " << amount << " view " << view;
