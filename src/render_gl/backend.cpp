@@ -14,17 +14,19 @@ Result<Backend> CreateRenderer(std::string_view backend, const render::CpuRender
   if (backend != "gl" && backend != "auto")
     return Unexpected(ErrorCode::kInvalidArgument,
                       "render: unknown renderer '" + std::string(backend) + "' (auto, gl, cpu)");
-  auto gl = GlRenderer::Create(gl_options);
-  if (gl && (backend == "gl" || !(*gl)->IsSoftware())) {
+  GlRendererOptions options = gl_options;
+  options.hardware_only = gl_options.hardware_only || backend == "auto";
+  auto gl = GlRenderer::Create(options);
+  if (gl) {
     b.gl = gl->get();
     b.renderer = std::move(*gl);
     b.name = "gl";
     return b;
   }
-  if (!gl && backend == "gl") return Unexpected(gl.error());
-  b.fallback_reason = gl ? "the only OpenGL is a software rasterizer (" + (*gl)->description() +
-                               "), slower than the CPU renderer; --renderer gl forces it"
-                         : gl.error().message;
+  if (backend == "gl") return Unexpected(gl.error());
+  b.fallback_reason = gl.error().message;
+  if (b.fallback_reason.find("software rasterizer") != std::string::npos)
+    b.fallback_reason += "; --renderer gl forces it";
   SPLATCAST_LOG_WARN("render", "renderer auto: GL unavailable, using the CPU renderer ({})",
                      b.fallback_reason);
   b.renderer = render::CreateCpuRenderer(cpu_options);

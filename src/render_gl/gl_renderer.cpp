@@ -807,6 +807,13 @@ Status GlRenderer::Impl::Collect(render::RenderStats* stats) {
 }
 
 namespace {
+bool IsSoftwareContext(const GlContext& c) {
+  if (c.platform() == "osmesa") return true;
+  for (const char* soft : {"llvmpipe", "softpipe", "swrast", "SwiftShader"})
+    if (c.renderer().find(soft) != std::string::npos) return true;
+  return false;
+}
+
 // Releases the context at the end of a call unless the renderer stays current.
 class CallScope {
  public:
@@ -834,6 +841,10 @@ Result<std::unique_ptr<GlRenderer>> GlRenderer::Create(const GlRendererOptions& 
     return Unexpected(ErrorCode::kInvalidArgument,
                       "render_gl: blend_tile must be 8 or 16, got " + std::to_string(options.blend_tile));
   SPLATCAST_ASSIGN_OR_RETURN(auto ctx, CreateContext({.platform = options.platform, .device = options.device}));
+  if (options.hardware_only && IsSoftwareContext(*ctx))
+    return Unexpected(ErrorCode::kUnavailable,
+                      "render_gl: the only OpenGL is a software rasterizer (" + ctx->description() +
+                          "), slower than the CPU renderer");
   auto impl = std::make_unique<Impl>(std::move(ctx), options.allow_subgroups, options.blend_tile);
   SPLATCAST_RETURN_IF_ERROR(impl->Init());
   impl->context().Release();  // the first call makes it current on the rendering thread
@@ -884,13 +895,7 @@ Status GlRenderer::Collect() {
 
 bool GlRenderer::UsesSubgroups() const { return impl_->subgroups(); }
 
-bool GlRenderer::IsSoftware() const {
-  const GlContext& c = impl_->context();
-  if (c.platform() == "osmesa") return true;
-  for (const char* soft : {"llvmpipe", "softpipe", "swrast", "SwiftShader"})
-    if (c.renderer().find(soft) != std::string::npos) return true;
-  return false;
-}
+bool GlRenderer::IsSoftware() const { return IsSoftwareContext(impl_->context()); }
 
 Status GlRenderer::VerifySort() {
   CallScope scope(impl_->context(), stay_current_);

@@ -35,6 +35,9 @@ struct GlRendererOptions {
   // alpha >= 1/255 ellipse meets (an exact refinement of the reference's 16x16 tiles), and
   // one work group blends one of them. 8: fewer Gaussian-pixel evaluations, more pairs to sort.
   int blend_tile = 8;
+  // Fail with kUnavailable (before compiling any shader) when the context is a software
+  // rasterizer; what CreateRenderer("auto") uses.
+  bool hardware_only = false;
 };
 
 class GlRenderer : public render::Renderer {
