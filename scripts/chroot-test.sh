@@ -41,6 +41,12 @@ else
   step "reusing the Debian root in $DIR"
 fi
 cp /etc/resolv.conf "$DIR/etc/resolv.conf"
+# Behind a TLS-intercepting proxy the host trusts extra CAs: the chroot must too (apt's
+# ca-certificates picks them up from here; Node reads the bundle named by NODE_EXTRA_CA_CERTS).
+if compgen -G "/usr/local/share/ca-certificates/*.crt" > /dev/null; then
+  mkdir -p "$DIR/usr/local/share/ca-certificates"
+  cp /usr/local/share/ca-certificates/*.crt "$DIR/usr/local/share/ca-certificates/"
+fi
 for m in proc sys dev dev/pts; do
   mkdir -p "$DIR/$m"
   case $m in
@@ -61,11 +67,13 @@ mkdir -p "$DIR/src/splatcast"
 in_chroot() {
   chroot "$DIR" /usr/bin/env -i HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
     LANG=C.UTF-8 DEBIAN_FRONTEND=noninteractive SPLATCAST_NO_BROWSER="$NO_BROWSER" \
+    ${NODE_EXTRA_CA_CERTS:+NODE_EXTRA_CA_CERTS="$NODE_EXTRA_CA_CERTS"} \
     /bin/bash -c "cd /src/splatcast && $1"
 }
 
 # 3. The README's install script, then the Dockerfile's build commands.
 step "scripts/install-deps.sh inside the chroot"
+in_chroot "if command -v update-ca-certificates > /dev/null; then update-ca-certificates > /dev/null; fi"
 in_chroot "bash scripts/install-deps.sh"
 step "cmake configure + build (JOBS=$JOBS)"
 in_chroot "cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSPLATCAST_BUILD_TESTS=OFF \
