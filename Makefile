@@ -48,6 +48,10 @@ chroot-test:
 FUZZ_SECONDS ?= 60
 FUZZ_TARGETS ?=
 SANITIZER_CTEST_ARGS ?= -LE e2e
+# Empty = build everything; else only these targets (tests of the rest are skipped, not failed).
+SANITIZER_TARGETS ?=
+SANITIZER_BUILD = $(if $(SANITIZER_TARGETS),--target $(SANITIZER_TARGETS),)
+SANITIZER_SKIP = $(if $(SANITIZER_TARGETS),-E _NOT_BUILT,)
 SANITIZER_TIMEOUT ?= 1200
 SANITIZER_CMAKE = -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPLATCAST_WERROR=$(WERROR) \
   -DSPLATCAST_BUILD_BENCH=OFF $(CMAKE_FLAGS)
@@ -63,16 +67,16 @@ test-asan: deps
 	  "-DCMAKE_CXX_FLAGS=-fno-sanitize-recover=undefined" \
 	  "-DCMAKE_C_FLAGS=-fno-sanitize-recover=undefined" > build-asan.configure.log 2>&1 \
 	  || (cat build-asan.configure.log; exit 1)
-	@cmake --build build-asan -j $(JOBS)
+	@cmake --build build-asan -j $(JOBS) $(SANITIZER_BUILD)
 	@ctest --test-dir build-asan --output-on-failure -j $(JOBS) --timeout $(SANITIZER_TIMEOUT) \
-	  $(SANITIZER_CTEST_ARGS)
+	  $(SANITIZER_CTEST_ARGS) $(SANITIZER_SKIP)
 
 test-tsan: deps
 	@cmake -S . -B build-tsan $(SANITIZER_CMAKE) -DSPLATCAST_SANITIZE=thread \
 	  > build-tsan.configure.log 2>&1 || (cat build-tsan.configure.log; exit 1)
-	@cmake --build build-tsan -j $(JOBS)
+	@cmake --build build-tsan -j $(JOBS) $(SANITIZER_BUILD)
 	@ctest --test-dir build-tsan --output-on-failure -j $(JOBS) --timeout $(SANITIZER_TIMEOUT) \
-	  $(SANITIZER_CTEST_ARGS)
+	  $(SANITIZER_CTEST_ARGS) $(SANITIZER_SKIP)
 
 clean:
 	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log
