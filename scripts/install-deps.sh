@@ -10,7 +10,7 @@ PACKAGES=(
   libwebsockets-dev libssl-dev
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg
   libprotobuf-dev protobuf-compiler
-  libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri libosmesa6-dev glslang-tools
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri libosmesa6-dev glslang-tools
   libzip-dev zlib1g-dev libpng-dev
   libhwy-dev
   libspdlog-dev libcli11-dev libyaml-cpp-dev
