@@ -9,4 +9,8 @@ if(SPLATCAST_SANITIZE)
   target_compile_options(splatcast_build_flags INTERFACE -fsanitize=${SPLATCAST_SANITIZE}
     -fno-omit-frame-pointer)
   target_link_options(splatcast_build_flags INTERFACE -fsanitize=${SPLATCAST_SANITIZE})
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 + sanitizers: false maybe-uninitialized in libstdc++ (std::regex) breaks -Werror.
+    target_compile_options(splatcast_build_flags INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
