@@ -12,5 +12,9 @@ if(SPLATCAST_SANITIZE)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     # GCC 12 + sanitizers: false maybe-uninitialized in libstdc++ (std::regex) breaks -Werror.
     target_compile_options(splatcast_build_flags INTERFACE -Wno-maybe-uninitialized)
+    if(SPLATCAST_SANITIZE MATCHES "thread")
+      # GCC warns that TSan cannot see std::atomic_thread_fence (used by Boost.Asio): -Werror.
+      target_compile_options(splatcast_build_flags INTERFACE -Wno-tsan)
+    endif()
   endif()
 endif()
