@@ -129,7 +129,7 @@ TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEve
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, GaussianAvatarStream, ::testing::Values("cpu", "gl"),
-                         [](const auto& info) { return info.param; });
+                         [](const auto& param_info) { return param_info.param; });
 
 TEST(TlsServing, HttpsAndWssWithACertificateFromTheConfig) {
   fs::path dir = Scratch("tls");
