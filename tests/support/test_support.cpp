@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace splatcast::test {
 
@@ -15,7 +16,10 @@ std::filesystem::path BinaryDir() { return SPLATCAST_BINARY_DIR; }
 
 std::filesystem::path ScratchDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "scratch";
+  // Outside a test (SetUpTestSuite) the suite is shared by every ctest process running one of its
+  // tests at the same time: one folder per process then.
+  std::string name = info ? std::string(info->test_suite_name()) + "." + info->name()
+                          : "suite_" + std::to_string(getpid());
   for (char& c : name) {
     if (c == '/') c = '_';
   }
