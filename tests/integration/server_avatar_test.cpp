@@ -4,8 +4,6 @@
 // Also TLS: HTTPS and WSS with a self-signed certificate.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -19,13 +17,6 @@ namespace splatcast::test {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path Scratch(const std::string& name) {
-  fs::path dir = BinaryDir() / "test_scratch" / (name + "_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 std::string Tool() { return (BinaryDir() / "tools" / "splatcast").string(); }
 
@@ -60,7 +51,7 @@ class GaussianAvatarStream : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEveryProtocol) {
   const std::string backend = GetParam();
-  fs::path dir = Scratch("avatar_stream_" + backend);
+  fs::path dir = ScratchDir();
   fs::path model = dir / "model.npz", avatar = dir / "avatar";
   ASSERT_EQ(RunCommand(Tool() + " -q synth model --out " + model.string() + " > /dev/null"), 0);
   ASSERT_EQ(RunCommand(Tool() + " -q synth avatar --model " + model.string() + " --out " + avatar.string() +
@@ -132,7 +123,7 @@ INSTANTIATE_TEST_SUITE_P(Backends, GaussianAvatarStream, ::testing::Values("cpu"
                          [](const auto& param_info) { return param_info.param; });
 
 TEST(TlsServing, HttpsAndWssWithACertificateFromTheConfig) {
-  fs::path dir = Scratch("tls");
+  fs::path dir = ScratchDir();
   std::string python = PythonWithNumpy();  // Debian's interpreter; only its ssl module is used
   if (python.empty() || RunCommand("command -v openssl > /dev/null") != 0) GTEST_SKIP() << "needs python3 and openssl";
   ASSERT_EQ(RunCommand("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " +

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -30,13 +29,6 @@ using client::ViewerOptions;
 
 constexpr char kKey[] = "0123456789abcdef-test-signing-key";
 constexpr char kAdmin[] = "admin-0123456789abcdef";
-
-fs::path Scratch(const std::string& name) {
-  fs::path dir = BinaryDir() / "test_scratch" / (name + "_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
@@ -66,7 +58,7 @@ std::string IfmFrame(int jaw, int blink) {
 }
 
 TEST(ServerAccess, SignedTokensOpenOnlyTheirRoomUntilTheyExpire) {
-  fs::path dir = Scratch("access_tokens");
+  fs::path dir = ScratchDir();
   WriteText(dir / "room.key", std::string(kKey) + "\n");  // the trailing newline is not key
   std::string yaml = ServerSection(FreeTcpPort()) +
                      "rooms:\n"
@@ -117,7 +109,7 @@ TEST(ServerAccess, SignedTokensOpenOnlyTheirRoomUntilTheyExpire) {
 }
 
 TEST(ServerAccess, ControlActionsNeedTheAdminTokenAndBindSourceReroutesMocap) {
-  fs::path dir = Scratch("access_admin");
+  fs::path dir = ScratchDir();
   WriteText(dir / "admin.token", kAdmin);
   int udp = FreeUdpPort(), guarded = FreeUdpPort();
   std::string yaml = ServerSection(FreeTcpPort(), "  admin_token_file: " + (dir / "admin.token").string() + "\n") +
@@ -190,7 +182,7 @@ TEST(ServerAccess, ControlActionsNeedTheAdminTokenAndBindSourceReroutesMocap) {
 }
 
 TEST(ServerLifecycle, ReadinessFollowsCapacityAndTheRoomMayRideInTheUrl) {
-  fs::path dir = Scratch("lifecycle_ready");
+  fs::path dir = ScratchDir();
   std::string yaml = ServerSection(FreeTcpPort(), "  max_sessions: 4\n  ready_below: 0.5\n") +
                      "rooms:\n  - id: main\n    avatars: [{id: a}]\n";
   auto server = ServerProcess::Start(yaml, dir);
@@ -221,7 +213,7 @@ TEST(ServerLifecycle, ReadinessFollowsCapacityAndTheRoomMayRideInTheUrl) {
 }
 
 TEST(ServerLifecycle, SigtermTellsClientsCompletesRecordingsAndExitsZero) {
-  fs::path dir = Scratch("lifecycle_drain");
+  fs::path dir = ScratchDir();
   int udp = FreeUdpPort();
   std::string yaml = ServerSection(FreeTcpPort(), "  drain_timeout_s: 10\n") +
                      "recording:\n  dir: " + (dir / "rec").string() + "\n  flush_frames: 1000\n"
@@ -291,7 +283,7 @@ std::unique_ptr<client::WebSocketClient> JoinAndStopReading(int port) {
 }
 
 TEST(ServerFlowControl, AStalledViewerIsDroppedAndTheOthersCarryOn) {
-  fs::path dir = Scratch("flow_stalled");
+  fs::path dir = ScratchDir();
   auto server = ServerProcess::Start(StreamingYaml(FreeTcpPort(), "  stall_timeout_ms: 1000\n  send_buffer_bytes: 16384\n"), dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
   auto stuck = JoinAndStopReading(server->port());
@@ -313,7 +305,7 @@ TEST(ServerFlowControl, AStalledViewerIsDroppedAndTheOthersCarryOn) {
 }
 
 TEST(ServerLifecycle, DrainingRefusesNewcomersAndFailsReadinessUntilTheLastClientGoes) {
-  fs::path dir = Scratch("lifecycle_refuse");
+  fs::path dir = ScratchDir();
   auto server = ServerProcess::Start(StreamingYaml(FreeTcpPort(), "  drain_timeout_s: 4\n  stall_timeout_ms: 60000\n  send_buffer_bytes: 16384\n"), dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
   // A client that never reads keeps its queue (and so the drain) busy until the deadline.
@@ -344,7 +336,7 @@ TEST(ServerLifecycle, DrainingRefusesNewcomersAndFailsReadinessUntilTheLastClien
 }
 
 TEST(ServerLifecycle, SighupReloadsTokensAndSourcesWithoutDroppingViewers) {
-  fs::path dir = Scratch("lifecycle_reload");
+  fs::path dir = ScratchDir();
   fs::path model = dir / "model.npz", avatar = dir / "avatar";
   std::string synth = (BinaryDir() / "tools" / "splatcast").string();
   ASSERT_EQ(RunCommand(synth + " -q synth model --out " + model.string() + " > /dev/null"), 0);
