@@ -53,7 +53,10 @@ SANITIZER_TARGETS ?=
 SANITIZER_BUILD = $(if $(SANITIZER_TARGETS),--target $(SANITIZER_TARGETS),)
 SANITIZER_SKIP = $(if $(SANITIZER_TARGETS),-E _NOT_BUILT,)
 SANITIZER_TIMEOUT ?= 1200
+# -O1 -g1: line tables are all a sanitizer report needs, and the build takes half the time of
+# -O2 -g (Eigen-heavy files: 38 s instead of 95 s under ASan).
 SANITIZER_CMAKE = -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSPLATCAST_WERROR=$(WERROR) \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
   -DSPLATCAST_BUILD_BENCH=OFF $(CMAKE_FLAGS)
 export ASAN_OPTIONS ?= abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=0
 export UBSAN_OPTIONS ?= halt_on_error=1:print_stacktrace=1

@@ -92,6 +92,8 @@ const std::vector<Scalar>& Scalars() {
       Make("recording.enabled", "bool", "true", "allow StartRecording / StartReplay", &ServerConfig::recording_enabled, ToBool),
       Make("recording.dir", "string", "recordings", "where recordings are written and replays are read", &ServerConfig::recording_dir, kStr),
       Make("recording.flush_frames", "int", "30", "rows between flushes (30 at 60 Hz = 0.5 s lost at most)", &ServerConfig::recording_flush_frames, ToInt),
+      Make("recording.max_mb", "float", "1024", "no new recording, and the running ones stop, once the directory holds this many MB", &ServerConfig::recording_max_mb, ToFloat),
+      Make("recording.max_files", "int", "1000", "no new recording once the directory holds this many files", &ServerConfig::recording_max_files, ToInt),
       Make("demo.cache_dir", "string", "\"\"", "--demo: where the procedural model and avatar are generated (\"\" = ~/.cache/splatcast)", &ServerConfig::demo_cache_dir, kStr),
       Make("log.level", "string", "info", "debug, info, warn, error or off", &ServerConfig::log_level, kStr),
   };
@@ -240,6 +242,8 @@ Status ServerConfig::Validate() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) return bad("encode.jpeg_quality", "outside 1..100");
   if (bitrate_kbps < 50) return bad("encode.bitrate_kbps", "below 50");
   if (recording_flush_frames < 1) return bad("recording.flush_frames", "below 1");
+  if (recording_max_mb <= 0) return bad("recording.max_mb", "must be above 0");
+  if (recording_max_files < 1) return bad("recording.max_files", "below 1");
   if (render_backend != "auto" && render_backend != "gl" && render_backend != "cpu") {
     return bad("render.backend", "'" + render_backend + "' is not auto, gl or cpu");
   }

@@ -89,6 +89,8 @@ struct ServerConfig {
   bool recording_enabled = true;
   std::string recording_dir = "recordings";
   int recording_flush_frames = 30;
+  float recording_max_mb = 1024;  // the recording directory's size limit
+  int recording_max_files = 1000;
   // demo.*
   std::string demo_cache_dir = "";  // "" = $XDG_CACHE_HOME/splatcast or ~/.cache/splatcast
   // ingest.*

@@ -245,6 +245,10 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   void ApplySecrets(const ServerConfig& c, Secrets secrets) {
     std::lock_guard lock(mutex_);
     admin_token_ = std::move(secrets.admin_token);
+    if (admin_token_.empty() && c.recording_enabled) {
+      SPLATCAST_LOG_WARN("server", "no admin token (server.admin_token_file): every viewer may record, replay and set "
+                         "blendshapes; recordings are capped at recording.max_files and recording.max_mb");
+    }
     for (const auto& rc : c.rooms) {
       auto it = rooms_.find(rc.id);
       if (it == rooms_.end()) continue;
@@ -451,12 +455,68 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
     return Ok();
   }
 
+  int64_t RecordingLimitBytes() const { return int64_t(double(config_.recording_max_mb) * 1e6); }
+
+  // Returns why no recording may start in recording.dir now, or "". Counts the files there and
+  // remembers the bytes of those not being written, for the running recordings' budget.
+  std::string CheckRecordingQuota() {
+    std::vector<fs::path> active;
+    for (auto& [id, a] : avatars_) {
+      std::lock_guard lock(a->rec_mutex);
+      if (a->recorder) active.push_back(a->recorder->path());
+    }
+    std::error_code ec;
+    int64_t files = 0, other_bytes = 0;
+    for (fs::directory_iterator it(config_.recording_dir, ec), end; !ec && it != end; it.increment(ec)) {
+      if (!it->is_regular_file(ec)) continue;
+      ++files;
+      if (std::find(active.begin(), active.end(), it->path()) == active.end()) other_bytes += int64_t(it->file_size(ec));
+    }
+    if (ec) return "cannot list " + config_.recording_dir + ": " + ec.message();
+    recording_other_bytes_.store(other_bytes);
+    if (files >= config_.recording_max_files) {
+      return "recording.max_files reached (" + std::to_string(files) + " files in " + config_.recording_dir + ")";
+    }
+    if (other_bytes >= RecordingLimitBytes()) {
+      return fmt::format("recording.max_mb reached ({:.1f} MB in {})", double(other_bytes) / 1e6, config_.recording_dir);
+    }
+    return "";
+  }
+
+  // Stops every running recording once they and the rest of recording.dir pass recording.max_mb
+  // (housekeeping thread): the disk stays bounded, and what was recorded stays on it.
+  void EnforceRecordingQuota() {
+    int64_t total = recording_other_bytes_.load();
+    for (auto& [id, a] : avatars_) {
+      std::lock_guard lock(a->rec_mutex);
+      if (a->recorder) total += a->recorder->bytes_written();
+    }
+    if (total < RecordingLimitBytes()) return;
+    for (auto& [id, a] : avatars_) {
+      std::string path;
+      uint64_t frames = 0;
+      StopRecording(*a, &path, &frames);
+      if (path.empty()) continue;
+      SPLATCAST_LOG_ERROR("server", "recording of '{}' stopped at recording.max_mb ({} MB): {} frames kept in {}",
+                          id, config_.recording_max_mb, frames, path);
+      AvatarChanged(*a);
+    }
+  }
+
   // Returns an error message, or "" on success. Caller holds no locks.
   std::string StartRecording(AvatarState& a, std::string* path_out) {
     if (!config_.recording_enabled) return "recording is disabled (recording.enabled)";
     if (drainer_.draining()) return "the server is shutting down";
+    {
+      std::lock_guard lock(a.rec_mutex);
+      if (a.recorder) {
+        *path_out = a.recorder->path().string();
+        return "";
+      }
+    }
     std::error_code ec;
     fs::create_directories(config_.recording_dir, ec);
+    if (std::string quota = CheckRecordingQuota(); !quota.empty()) return quota;
     char stamp[32];
     std::time_t now = std::time(nullptr);
     std::tm tm{};
@@ -467,7 +527,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       path = fs::path(config_.recording_dir) / (a.config.id + "-" + stamp + "-" + std::to_string(i) + ".csv");
     }
     std::lock_guard lock(a.rec_mutex);
-    if (a.recorder) {
+    if (a.recorder) {  // started meanwhile by another thread
       *path_out = a.recorder->path().string();
       return "";
     }
@@ -1062,6 +1122,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
           AvatarChanged(*a);
         }
       }
+      EnforceRecordingQuota();
       if (config_.client_stats_interval_s > 0 && now - last_client_stats > int64_t(config_.client_stats_interval_s) * 1'000'000) {
         last_client_stats = now;
         SendClientStats();
@@ -1260,6 +1321,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
   lifecycle::Drainer drainer_;
 
   std::atomic<bool> ready_{false};
+  std::atomic<int64_t> recording_other_bytes_{0};  // recording.dir minus the running recordings
   std::atomic<bool> failed_{false};
   std::atomic<bool> stop_{false};
   std::thread housekeeping_;

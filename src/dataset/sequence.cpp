@@ -484,6 +484,7 @@ RecordingWriter& RecordingWriter::operator=(RecordingWriter&& other) noexcept {
     file_ = std::move(other.file_);
     options_ = other.options_;
     frames_written_ = other.frames_written_;
+    bytes_written_ = other.bytes_written_;
     since_flush_ = other.since_flush_;
     pending_ = std::move(other.pending_);
   }
@@ -509,6 +510,7 @@ Result<RecordingWriter> RecordingWriter::Open(const std::filesystem::path& path,
     return MakeError(ErrorCode::kIo, fmt::format("{}: write failed: {}", path.string(),
                                                  std::strerror(errno)));
   }
+  writer.bytes_written_ = int64_t(header.size());
   return writer;
 }
 
@@ -541,6 +543,7 @@ Status RecordingWriter::Append(const arkit::BlendshapeFrame& f) {
   row.push_back('\n');
   pending_.append(row.data(), row.size());
   ++frames_written_;
+  bytes_written_ += int64_t(row.size());
   if (++since_flush_ >= options_.flush_every_frames) return Flush();
   return Ok();
 }

@@ -263,6 +263,74 @@ TEST(ServerLifecycle, SigtermTellsClientsCompletesRecordingsAndExitsZero) {
   EXPECT_NE(log.find("recording of 'a' finished: " + std::to_string(kFrames) + " frames"), std::string::npos) << log;
 }
 
+// Without an admin token any viewer may record, so the recording folder is bounded: a start
+// is refused at recording.max_files or recording.max_mb, and a recording that grows past
+// max_mb is stopped with what it recorded kept whole.
+TEST(ServerLifecycle, RecordingsStayWithinTheirFileAndSizeQuota) {
+  fs::path dir = ScratchDir();
+  fs::create_directories(dir / "rec");
+  WriteText(dir / "rec" / "older.csv", std::string(2000, '#'));
+  int udp = FreeUdpPort();
+  std::string yaml = ServerSection(FreeTcpPort()) +
+                     "recording:\n  dir: " + (dir / "rec").string() + "\n  max_files: 3\n  max_mb: 0.03\n"
+                     "rooms:\n  - id: main\n    avatars: [{id: a}]\n"
+                     "ingest:\n  listeners:\n    - name: phone\n      protocol: ifacialmocap\n      address: 127.0.0.1\n"
+                     "      port: " + std::to_string(udp) + "\n      avatar: a\n";
+  auto server = ServerProcess::Start(yaml, dir);
+  ASSERT_TRUE(server->port() > 0) << server->Log();
+  auto viewer = Connect(server->port());
+  ASSERT_TRUE(viewer && viewer->Join("main", "", v1::CODEC_UNSPECIFIED));
+  auto record = [&](bool start) {
+    v1::ClientMessage m;
+    if (start) m.mutable_start_recording()->set_avatar_id("a");
+    else m.mutable_stop_recording()->set_avatar_id("a");
+    EXPECT_TRUE(viewer->Send(m));
+  };
+
+  record(true);  // the 2nd file
+  auto first = viewer->WaitFor(v1::ServerMessage::kRecordingStatus, 3000);
+  ASSERT_TRUE(first && first->recording_status().active()) << server->Log();
+  record(false);
+  ASSERT_TRUE(viewer->WaitFor(v1::ServerMessage::kRecordingStatus, 3000));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // a new file name (one per second)
+  record(true);  // the 3rd file
+  auto second = viewer->WaitFor(v1::ServerMessage::kRecordingStatus, 3000);
+  ASSERT_TRUE(second && second->recording_status().active()) << server->Log();
+  fs::path path = second->recording_status().path();
+
+  // ~28 KB of room: iFacialMocap rows are ~200 bytes, so 400 frames overflow it.
+  for (int i = 0; i < 400 && server->Log().find("stopped at recording.max_mb") == std::string::npos; ++i) {
+    std::string f = IfmFrame(i % 100, 50);
+    ASSERT_TRUE(SendUdp(udp, f.data(), f.size()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(3));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::string log = server->Log();
+  ASSERT_NE(log.find("recording of 'a' stopped at recording.max_mb"), std::string::npos) << log;
+  auto frames = dataset::ReadSequence(path);
+  ASSERT_TRUE(frames) << frames.error().ToString();
+  EXPECT_GT(frames->size(), 50u) << "what was recorded before the limit is kept";
+  EXPECT_LT(fs::file_size(path), 30'000u + 2'000u) << "the recording stopped near the limit";
+  std::string metrics = HttpGet(server->port(), "/metrics");
+  EXPECT_EQ(MetricValue(metrics, "splatcast_recording_frames{avatar=\"a\"}"), 0) << "no recording runs";
+
+  record(true);
+  auto full = viewer->WaitFor(v1::ServerMessage::kError, 3000);
+  ASSERT_TRUE(full) << full.error().ToString();
+  EXPECT_NE(full->error().message().find("recording.max_files reached (3 files"), std::string::npos)
+      << full->error().message();
+  fs::remove(dir / "rec" / "older.csv");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  record(true);
+  full = viewer->WaitFor(v1::ServerMessage::kError, 3000);
+  ASSERT_TRUE(full) << full.error().ToString();
+  EXPECT_NE(full->error().message().find("recording.max_mb reached"), std::string::npos) << full->error().message();
+  size_t files = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir / "rec")) ++files;
+  EXPECT_EQ(files, 2u);
+  EXPECT_EQ(server->Stop(), 0);
+}
+
 // A reader that stops reading: moving JPEG frames fill its socket buffers within a second.
 std::string StreamingYaml(int port, const std::string& server_extra) {
   return "server:\n  bind: 127.0.0.1\n  port: " + std::to_string(port) + "\n  stats_interval_s: 0\n" + server_extra +

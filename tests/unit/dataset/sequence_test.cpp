@@ -225,7 +225,9 @@ TEST(RecordingCsvTest, BufferedUntilFlush) {
   auto before = core::ReadFileText(path);
   ASSERT_TRUE(before.has_value());
   EXPECT_EQ(*before, RecordingHeader() + "\n");  // header only: rows still in the stdio buffer
+  const int64_t counted = writer->bytes_written();  // what the server's quota sees, flushed or not
   ASSERT_TRUE(writer->Flush().has_value());
+  EXPECT_EQ(counted, int64_t(std::filesystem::file_size(path)));
   auto after = ReadSequence(path);
   ASSERT_TRUE(after.has_value());
   EXPECT_EQ(after->size(), 3u);

@@ -74,6 +74,7 @@ class RecordingWriter {
   Status Flush();
   Status Close();
   int64_t frames_written() const { return frames_written_; }
+  int64_t bytes_written() const { return bytes_written_; }  // header and rows, flushed or not
   const std::filesystem::path& path() const { return path_; }
 
  private:
@@ -86,6 +87,7 @@ class RecordingWriter {
   std::unique_ptr<std::FILE, FileCloser> file_;
   Options options_;
   int64_t frames_written_ = 0;
+  int64_t bytes_written_ = 0;
   int since_flush_ = 0;
   // Rows since the last flush. They reach the file only whole, in one write at Flush, so a
   // crash leaves no torn row behind (stdio would write out a full buffer mid-row).
