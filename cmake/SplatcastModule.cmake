@@ -27,8 +27,13 @@ function(splatcast_add_test)
   endif()
   gtest_discover_tests(${ARG_NAME}
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
-    PROPERTIES LABELS "${ARG_LABELS}"
     DISCOVERY_TIMEOUT 60)
+  # Labels are set after discovery: gtest_discover_tests' PROPERTIES flattens a list value, so
+  # "integration;slow" would keep only the first label (CMake 3.25).
+  set(labels_script "${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_labels.cmake")
+  file(WRITE "${labels_script}" "foreach(name IN LISTS ${ARG_NAME}_TESTS)\n"
+    "  set_tests_properties(\"\${name}\" PROPERTIES LABELS \"${ARG_LABELS}\")\nendforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_script}")
 endfunction()
 
 # splatcast_add_bench(NAME <b> SOURCES ... DEPS ...)
