@@ -6,12 +6,19 @@ arrival -> chunk handed to the transport). Writes the samples to --csv and print
 with the memory growth: mean RSS of the last tenth of the run against the first tenth after
 warm-up. Stops by itself.
 
+The first avatar is a Gaussian avatar (`--gaussians`, made by `splatcast synth`), so the mapper,
+FLAME, binding and the CPU rasterizer run for the whole soak too; the others are test patterns.
+Every `--record-every` seconds a recording of it is started and stopped half a period later;
+at the end every recording must parse with no torn row.
+
   scripts/load/soak.py --seconds 3600 --viewers 50 --csv soak.csv
 """
 import argparse
+import glob
 import os
 import subprocess
 import sys
+import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -43,6 +50,50 @@ def quantile(delta, q):
     return float("inf")
 
 
+def gaussian_avatar(workdir, gaussians):
+    """(model.npz, avatar folder) of a procedural head with `gaussians` Gaussians."""
+    model, avatar = os.path.join(workdir, "model.npz"), os.path.join(workdir, "avatar")
+    tool = common.binary("splatcast")
+    subprocess.run([tool, "-q", "synth", "model", "--out", model], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([tool, "-q", "synth", "avatar", "--model", model, "--out", avatar, "--gaussians",
+                    str(gaussians)], check=True, stdout=subprocess.DEVNULL)
+    return model, avatar
+
+
+def record_periodically(server, period, stop, log):
+    """Start a recording of a0, stop it period/2 later, every `period` seconds, until `stop`."""
+    while not stop.wait(period / 2):
+        try:
+            sock, rest = common.ws_connect(server.port)
+            sock.sendall(common.ws_frame(2, common.join_room("load", name="soak-recorder")))
+            sock.sendall(common.ws_frame(2, common.pb_len(8, common.pb_len(1, b"a0"))))
+            common.ws_read_frames(sock, rest, timeout=1.0)
+            stop.wait(period / 2)
+            sock.sendall(common.ws_frame(2, common.pb_len(9, common.pb_len(1, b"a0"))))
+            common.ws_read_frames(sock, b"", timeout=1.0)
+            sock.close()
+            log["cycles"] += 1
+        except OSError as e:
+            log["errors"].append(str(e))
+
+
+def check_recordings(folder):
+    """Counts of recordings, rows and files that are torn or fail `splatcast replay`'s parser."""
+    files = sorted(glob.glob(os.path.join(folder, "*.csv")))
+    rows = torn = unreadable = 0
+    for f in files:
+        with open(f, newline="") as fh:
+            text = fh.read()
+        torn += not text.endswith("\n")
+        rows += max(0, text.count("\n") - 1)
+        port = common.free_port(common.socket.SOCK_DGRAM)
+        p = subprocess.run([common.binary("splatcast"), "replay", f, "--to", f"127.0.0.1:{port}",
+                            "--as", "livelink", "--frames", "1", "--rate", "1000"],
+                           capture_output=True, timeout=60)
+        unreadable += p.returncode != 0
+    return {"files": len(files), "rows": rows, "torn": torn, "unreadable": unreadable}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=3600)
@@ -52,6 +103,9 @@ def main():
     ap.add_argument("--phones", type=int, default=4)
     ap.add_argument("--fps", type=int, default=30)
     ap.add_argument("--size", type=int, default=256)
+    ap.add_argument("--gaussians", type=int, default=20000,
+                    help="Gaussians of the first avatar (0: test patterns only)")
+    ap.add_argument("--record-every", type=float, default=300, help="seconds; 0 = never")
     ap.add_argument("--csv", default="soak.csv")
     ap.add_argument("--out", help="JSON summary")
     a = ap.parse_args()
@@ -59,7 +113,19 @@ def main():
         sys.exit("--seconds: at most 4 hours")
 
     yaml, phones = common.load_config(avatars=a.phones, fps=a.fps, size=a.size)
-    server = common.Server(yaml).start()
+    server = common.Server(yaml)
+    if a.gaussians > 0:
+        model, avatar = gaussian_avatar(server.dir, a.gaussians)
+        synthetic = "      - id: a0\n        source: synthetic\n"
+        assert synthetic in yaml
+        yaml = yaml.replace(synthetic, "      - id: a0\n        source: avatar\n"
+                            f"        avatar_dir: {avatar}\n        model: {model}\n")
+        server = common.Server(yaml, workdir=server.dir)
+    server.start()
+    stop_recording, rec_log = threading.Event(), {"cycles": 0, "errors": []}
+    if a.record_every > 0:
+        threading.Thread(target=record_periodically, daemon=True,
+                         args=(server, a.record_every, stop_recording, rec_log)).start()
     for proto, port in phones:
         common.replay(common.PHONE_RECORDING, proto, port, seconds=a.seconds + 30)
     viewers = common.spawn(["node", os.path.join(common.ROOT, "scripts", "load", "viewers.mjs"),
@@ -89,8 +155,11 @@ def main():
         viewers.kill()
         out = ""
     sampler.stop()
+    stop_recording.set()
     alive = server.alive()
     rc = server.stop()
+    recordings = check_recordings(os.path.join(server.dir, "recordings"))
+    recordings.update(rec_log)
     s = [x for x in sampler.samples if x[0] >= a.warmup]
     n = max(1, len(s) // 10)
     first = sum(x[2] for x in s[:n]) / n if s else 0
@@ -108,9 +177,11 @@ def main():
                "latency_p99_ms_last_tenth": p99s[-max(1, len(p99s) // 10):],
                "latency_p99_ms_max_interval": max(p99s) if p99s else None,
                "server": sampler.summary(), "viewers_summary": view.get("reader", {}),
+               "gaussians": a.gaussians, "recordings": recordings,
                "server_alive": alive, "exit_code": rc, "csv": a.csv}
     summary["pass"] = bool(alive and rc == 0 and summary["rss_growth_percent"] is not None and
-                           summary["rss_growth_percent"] < 5)
+                           summary["rss_growth_percent"] < 5 and not recordings["torn"] and
+                           not recordings["unreadable"] and not rec_log["errors"])
     common.write_json(a.out, summary)
     return 0 if summary["pass"] else 1
 
