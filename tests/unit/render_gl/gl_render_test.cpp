@@ -328,6 +328,10 @@ TEST(BackendSelection, NamesAndFallback) {
   ASSERT_TRUE(fallback.has_value());
   EXPECT_EQ(fallback->name, "cpu");
   EXPECT_NE(fallback->fallback_reason.find("device 99"), std::string::npos) << fallback->fallback_reason;
+  auto again = CreateRenderer("auto", {.threads = 1}, {.platform = "egl-device", .device = 99});
+  ASSERT_TRUE(again.has_value());  // the remembered probe: same renderer, same reason
+  EXPECT_EQ(again->name, "cpu");
+  EXPECT_EQ(again->fallback_reason, fallback->fallback_reason);
   SPLATCAST_REQUIRE_GL(gl);
   auto forced = CreateRenderer("gl");
   ASSERT_TRUE(forced.has_value()) << forced.error().ToString();
