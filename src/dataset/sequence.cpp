@@ -330,7 +330,6 @@ constexpr std::string_view kRecordingPose[] = {
     "head_roll",   "head_tx",         "head_ty",        "head_tz",        "left_eye_pitch",
     "left_eye_yaw", "right_eye_pitch", "right_eye_yaw",
 };
-constexpr size_t kRecordingPoseCount = std::size(kRecordingPose);
 
 }  // namespace
 
