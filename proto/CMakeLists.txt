@@ -12,3 +12,9 @@ protobuf_generate(TARGET splatcast_proto LANGUAGE cpp
 target_include_directories(splatcast_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(splatcast_proto PUBLIC protobuf::libprotobuf)
 set_target_properties(splatcast_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Debian's libprotobuf is built without TSan, and map_field.h adds members to MapFieldBase under
+# __SANITIZE_THREAD__: code that includes the headers must see the library's layout, or every
+# protobuf map access crashes in a TSan build.
+if(SPLATCAST_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(splatcast_proto PUBLIC -U__SANITIZE_THREAD__)
+endif()

@@ -118,8 +118,11 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
       a->idle.reset();
       if (a->recorder) (void)a->recorder->Close();
     }
-    for (auto& [id, a] : avatars_) a->pipeline.reset();  // no more OnChunk
-    server_.reset();                                     // closes sessions (OnClose)
+    for (auto& [id, a] : avatars_) {
+      if (a->pipeline) a->pipeline->Stop();  // no more OnChunk
+    }
+    server_.reset();  // closes sessions and joins the service thread (OnClose reads the pipelines)
+    for (auto& [id, a] : avatars_) a->pipeline.reset();
   }
 
   Status Init() {

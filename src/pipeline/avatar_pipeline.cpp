@@ -64,7 +64,9 @@ Result<std::unique_ptr<AvatarPipeline>> AvatarPipeline::Start(const PipelineOpti
   return p;
 }
 
-AvatarPipeline::~AvatarPipeline() {
+AvatarPipeline::~AvatarPipeline() { Stop(); }
+
+void AvatarPipeline::Stop() {
   stop_.store(true);
   if (thread_.joinable()) thread_.join();
 }

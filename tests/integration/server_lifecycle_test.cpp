@@ -272,7 +272,7 @@ TEST(ServerLifecycle, RecordingsStayWithinTheirFileAndSizeQuota) {
   WriteText(dir / "rec" / "older.csv", std::string(2000, '#'));
   int udp = FreeUdpPort();
   std::string yaml = ServerSection(FreeTcpPort()) +
-                     "recording:\n  dir: " + (dir / "rec").string() + "\n  max_files: 3\n  max_mb: 0.03\n"
+                     "recording:\n  dir: " + (dir / "rec").string() + "\n  max_files: 4\n  max_mb: 0.03\n"
                      "rooms:\n  - id: main\n    avatars: [{id: a}]\n"
                      "ingest:\n  listeners:\n    - name: phone\n      protocol: ifacialmocap\n      address: 127.0.0.1\n"
                      "      port: " + std::to_string(udp) + "\n      avatar: a\n";
@@ -298,11 +298,12 @@ TEST(ServerLifecycle, RecordingsStayWithinTheirFileAndSizeQuota) {
   ASSERT_TRUE(second && second->recording_status().active()) << server->Log();
   fs::path path = second->recording_status().path();
 
-  // ~28 KB of room: iFacialMocap rows are ~200 bytes, so 400 frames overflow it.
+  // ~27 KB of room: iFacialMocap rows are ~150 bytes, so 400 frames overflow it. The quota is
+  // checked every 100 ms, 20 rows at this rate.
   for (int i = 0; i < 400 && server->Log().find("stopped at recording.max_mb") == std::string::npos; ++i) {
     std::string f = IfmFrame(i % 100, 50);
     ASSERT_TRUE(SendUdp(udp, f.data(), f.size()));
-    std::this_thread::sleep_for(std::chrono::milliseconds(3));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::string log = server->Log();
@@ -310,24 +311,27 @@ TEST(ServerLifecycle, RecordingsStayWithinTheirFileAndSizeQuota) {
   auto frames = dataset::ReadSequence(path);
   ASSERT_TRUE(frames) << frames.error().ToString();
   EXPECT_GT(frames->size(), 50u) << "what was recorded before the limit is kept";
-  EXPECT_LT(fs::file_size(path), 30'000u + 2'000u) << "the recording stopped near the limit";
+  EXPECT_LT(fs::file_size(path), 30'000u + 5'000u) << "the recording stopped near the limit";
   std::string metrics = HttpGet(server->port(), "/metrics");
   EXPECT_EQ(MetricValue(metrics, "splatcast_recording_frames{avatar=\"a\"}"), 0) << "no recording runs";
 
+  // The folder now holds at least max_mb (the stop came when it would pass it), in 3 files.
   record(true);
   auto full = viewer->WaitFor(v1::ServerMessage::kError, 3000);
   ASSERT_TRUE(full) << full.error().ToString();
-  EXPECT_NE(full->error().message().find("recording.max_files reached (3 files"), std::string::npos)
-      << full->error().message();
-  fs::remove(dir / "rec" / "older.csv");
-  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  EXPECT_NE(full->error().message().find("recording.max_mb reached"), std::string::npos) << full->error().message();
+  // Room again, but 4 (small) files.
+  fs::remove(path);
+  WriteText(dir / "rec" / "note-1.txt", "x");
+  WriteText(dir / "rec" / "note-2.txt", "x");
   record(true);
   full = viewer->WaitFor(v1::ServerMessage::kError, 3000);
   ASSERT_TRUE(full) << full.error().ToString();
-  EXPECT_NE(full->error().message().find("recording.max_mb reached"), std::string::npos) << full->error().message();
+  EXPECT_NE(full->error().message().find("recording.max_files reached (4 files"), std::string::npos)
+      << full->error().message();
   size_t files = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir / "rec")) ++files;
-  EXPECT_EQ(files, 2u);
+  EXPECT_EQ(files, 4u) << "no refused start left a file behind";
   EXPECT_EQ(server->Stop(), 0);
 }
 
@@ -428,7 +432,7 @@ TEST(ServerLifecycle, SighupReloadsTokensAndSourcesWithoutDroppingViewers) {
   WriteText(dir / "config.yaml", config("after-token"));
   server->Signal(SIGHUP);
   std::string log;
-  for (int i = 0; i < 100 && log.find("reload:") == std::string::npos; ++i) {
+  for (int i = 0; i < 1200 && log.find("reload:") == std::string::npos; ++i) {  // sanitizer builds: seconds
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     log = server->Log();
   }

@@ -94,6 +94,9 @@ class AvatarPipeline {
                                                        std::vector<StreamSpec> streams,
                                                        std::shared_ptr<Mailbox> mailbox, ChunkSink* sink);
   ~AvatarPipeline();  // stops and joins
+  // Stops and joins the thread: no OnChunk after it returns. The controls still work (and do
+  // nothing), so the sink's other threads may keep using the object until it is destroyed.
+  void Stop();
 
   // Thread-safe controls.
   void SetViewers(uint32_t stream_id, int viewers);
