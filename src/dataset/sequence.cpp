@@ -361,10 +361,18 @@ Result<arkit::BlendshapeFrame> ParseRecordingRow(const Line& line,
       continue;
     }
     const int p = -1 - kind;
+    // Integers and float poses from a double: out of range would be undefined behaviour, and
+    // no clock, counter or pose in a real recording comes near these bounds.
+    const bool integer = p == 1 || p == 2;
+    if ((integer && (v < 0 || v > 0x1p53)) || (!integer && p > 2 && std::abs(v) > 1e6)) {
+      return ParseError(source, line.number,
+                        fmt::format("column {} ('{}'): {} is out of range", c + 1, header[c],
+                                    fields[c]));
+    }
     switch (p) {
       case 0: f.timestamp_s = v; break;
       case 1: f.receive_time_us = int64_t(v); break;
-      case 2: f.sequence = uint64_t(std::max(0.0, v)); break;
+      case 2: f.sequence = uint64_t(v); break;
       case 3: case 4: case 5: f.head_rotation[p - 3] = float(v); head_rot = true; break;
       case 6: case 7: case 8: f.head_translation[p - 6] = float(v); head_t = true; break;
       case 9: case 10: f.left_eye[p - 9] = float(v); eyes = true; break;

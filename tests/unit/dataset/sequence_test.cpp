@@ -301,5 +301,40 @@ TEST(RecordingCsvTest, BadRows) {
   EXPECT_NE(r2.error().message.find("unknown column name 'bogus'"), std::string::npos);
 }
 
+// Found by recording_csv_fuzzer: finite values beyond the integer and float ranges were cast
+// anyway (undefined behaviour). Each is now an error naming the column.
+TEST(RecordingCsvTest, OutOfRangeNumbersAreErrorsNotCasts) {
+  const std::string zeros = [] {
+    std::string z;
+    for (int i = 0; i < arkit::kNumBlendshapes; ++i) z += ",0";
+    return z;
+  }();
+  struct Case {
+    const char* pose;  // the 13 pose columns
+    const char* column;
+  };
+  for (const Case& c : {Case{"0,1e300,0,,,,,,,,,,", "receive_time_us"},
+                        Case{"0,0,-1,,,,,,,,,,", "sequence"},
+                        Case{"0,0,1e19,,,,,,,,,,", "sequence"},
+                        Case{"0,0,0,1e300,0,0,,,,,,,", "head_pitch"},
+                        Case{"0,0,0,,,,0,0,-1e39,,,,", "head_tz"},
+                        Case{"0,0,0,,,,,,,0,0,0,1e10", "right_eye_yaw"}}) {
+    auto r = ParseRecordingCsv(RecordingHeader() + "\n" + c.pose + zeros + "\n", "r.csv");
+    ASSERT_FALSE(r.has_value()) << c.pose;
+    EXPECT_NE(r.error().message.find(std::string("('") + c.column + "')"), std::string::npos)
+        << r.error().message;
+    EXPECT_NE(r.error().message.find("out of range"), std::string::npos) << r.error().message;
+  }
+  auto ok = ParseRecordingCsv(RecordingHeader() + "\n1.5,1765000000000000,7,0.1,-0.2,0.3,0,0,0.5,,,," +
+                                  zeros + "\n", "r.csv");
+  ASSERT_TRUE(ok.has_value()) << ok.error().message;
+  EXPECT_EQ((*ok)[0].receive_time_us, 1765000000000000);
+  EXPECT_EQ((*ok)[0].sequence, 7u);
+  // The fuzzer's own input (tests/data/dataset/fuzz-recording-out-of-range.csv) is refused too.
+  auto text = core::ReadFileText(test::SourceDir() / "tests/data/dataset/fuzz-recording-out-of-range.csv");
+  ASSERT_TRUE(text.has_value());
+  EXPECT_FALSE(ParseRecordingCsv(*text, "fuzz.csv").has_value());
+}
+
 }  // namespace
 }  // namespace splatcast::dataset
