@@ -58,7 +58,8 @@ std::unique_ptr<ServerProcess> ServerProcess::Start(const std::string& yaml, con
     _exit(127);
   }
   p->pid_ = pid;
-  for (int i = 0; i < 300; ++i) {
+  // Up to 2 minutes: a Gaussian avatar on llvmpipe in a TSan build takes most of a minute.
+  for (int i = 0; i < 2400; ++i) {
     std::ifstream ready(dir / "ready");
     std::string line;
     if (ready && std::getline(ready, line) && line.rfind("port=", 0) == 0) {
