@@ -60,19 +60,28 @@ def gaussian_avatar(workdir, gaussians):
     return model, avatar
 
 
+def control(server, field, avatar=b"a0"):
+    """One control message (8 = StartRecording, 9 = StopRecording) on its own connection: an
+    idle raw socket that never answers pings would be closed by the server long before."""
+    sock, rest = common.ws_connect(server.port)
+    sock.sendall(common.ws_frame(2, common.join_room("load", name="soak-recorder")))
+    sock.sendall(common.ws_frame(2, common.pb_len(field, common.pb_len(1, avatar))))
+    frames = common.ws_read_frames(sock, rest, timeout=1.0)
+    sock.close()
+    return any(8 in common.server_fields(p) for op, p in frames if op == 2)  # RecordingStatus
+
+
 def record_periodically(server, period, stop, log):
     """Start a recording of a0, stop it period/2 later, every `period` seconds, until `stop`."""
     while not stop.wait(period / 2):
         try:
-            sock, rest = common.ws_connect(server.port)
-            sock.sendall(common.ws_frame(2, common.join_room("load", name="soak-recorder")))
-            sock.sendall(common.ws_frame(2, common.pb_len(8, common.pb_len(1, b"a0"))))
-            common.ws_read_frames(sock, rest, timeout=1.0)
+            started = control(server, 8)
             stop.wait(period / 2)
-            sock.sendall(common.ws_frame(2, common.pb_len(9, common.pb_len(1, b"a0"))))
-            common.ws_read_frames(sock, b"", timeout=1.0)
-            sock.close()
-            log["cycles"] += 1
+            stopped = control(server, 9)
+            if started and stopped:
+                log["cycles"] += 1
+            else:
+                log["errors"].append(f"no RecordingStatus (start {started}, stop {stopped})")
         except OSError as e:
             log["errors"].append(str(e))
 
