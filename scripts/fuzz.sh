@@ -59,16 +59,16 @@ for t in "${TARGETS[@]}"; do
   start=$(date +%s)
   "$BUILD_DIR/fuzz/$t" "${args[@]}" "${dirs[@]}" > "$log" 2>&1 || rc=$?
   secs=$(( $(date +%s) - start ))
-  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
-  speed=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
-  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
+  execs=$(grep -ao 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
+  speed=$(grep -ao 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
+  cov=$(grep -ao 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
   ncorp=$(ls "$corpus" | wc -l)
   result=ok
   if [ $rc -ne 0 ]; then
     result="CRASH (rc $rc, see $log and $artifacts)"
     status=1
     # libFuzzer prints no final stats after a crash: take the last progress line.
-    execs=${execs:-$(grep -o '^#[0-9]*' "$log" | tail -1 | tr -d '#')}
+    execs=${execs:-$(grep -ao '^#[0-9]*' "$log" | tail -1 | tr -d '#')}
   fi
   printf '%-24s %12s %10s %8s %8s %s\n' "$t" "${execs:-?}" "${speed:-?}" "${cov:-?}" "$ncorp" "$result"
   if [ -n "${FUZZ_SUMMARY:-}" ]; then
