@@ -486,15 +486,10 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
     return "";
   }
 
-  // Stops every running recording once they and the rest of recording.dir pass recording.max_mb
-  // (housekeeping thread): the disk stays bounded, and what was recorded stays on it.
-  void EnforceRecordingQuota() {
-    int64_t total = recording_other_bytes_.load();
-    for (auto& [id, a] : avatars_) {
-      std::lock_guard lock(a->rec_mutex);
-      if (a->recorder) total += a->recorder->bytes_written();
-    }
-    if (total < RecordingLimitBytes()) return;
+  // Stops every running recording once they (`running_bytes`) and the rest of recording.dir pass
+  // recording.max_mb (housekeeping thread): the disk stays bounded, and what was recorded stays.
+  void EnforceRecordingQuota(int64_t running_bytes) {
+    if (recording_other_bytes_.load() + running_bytes < RecordingLimitBytes()) return;
     for (auto& [id, a] : avatars_) {
       std::string path;
       uint64_t frames = 0;
@@ -1111,6 +1106,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
     while (!stop_.load()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       int64_t now = NowUs();
+      int64_t recording_bytes = 0;
       for (auto& [id, a] : avatars_) {
         {
           std::lock_guard lock(a->rec_mutex);
@@ -1118,6 +1114,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
             (void)a->recorder->Flush();
             a->last_flush_us = now;
           }
+          if (a->recorder) recording_bytes += a->recorder->bytes_written();
         }
         bool live = a->pipeline->MocapLive();
         if (live != a->live_reported) {
@@ -1125,7 +1122,7 @@ class DaemonImpl final : public Daemon, public transport::Handler, public pipeli
           AvatarChanged(*a);
         }
       }
-      EnforceRecordingQuota();
+      EnforceRecordingQuota(recording_bytes);
       if (config_.client_stats_interval_s > 0 && now - last_client_stats > int64_t(config_.client_stats_interval_s) * 1'000'000) {
         last_client_stats = now;
         SendClientStats();

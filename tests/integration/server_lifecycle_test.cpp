@@ -212,14 +212,20 @@ TEST(ServerLifecycle, ReadinessFollowsCapacityAndTheRoomMayRideInTheUrl) {
   EXPECT_EQ(server->Stop(), 0);
 }
 
+// One room with avatar "a", recordings in `rec_dir` (plus `recording_keys`), and an
+// iFacialMocap phone on `udp` driving "a".
+std::string RecordingRoom(const fs::path& rec_dir, const std::string& recording_keys, int udp) {
+  return "recording:\n  dir: " + rec_dir.string() + "\n" + recording_keys +
+         "rooms:\n  - id: main\n    avatars: [{id: a}]\n"
+         "ingest:\n  listeners:\n    - name: phone\n      protocol: ifacialmocap\n      address: 127.0.0.1\n"
+         "      port: " + std::to_string(udp) + "\n      avatar: a\n";
+}
+
 TEST(ServerLifecycle, SigtermTellsClientsCompletesRecordingsAndExitsZero) {
   fs::path dir = ScratchDir();
   int udp = FreeUdpPort();
   std::string yaml = ServerSection(FreeTcpPort(), "  drain_timeout_s: 10\n") +
-                     "recording:\n  dir: " + (dir / "rec").string() + "\n  flush_frames: 1000\n"
-                     "rooms:\n  - id: main\n    avatars: [{id: a}]\n"
-                     "ingest:\n  listeners:\n    - name: phone\n      protocol: ifacialmocap\n      address: 127.0.0.1\n"
-                     "      port: " + std::to_string(udp) + "\n      avatar: a\n";
+                     RecordingRoom(dir / "rec", "  flush_frames: 1000\n", udp);
   auto server = ServerProcess::Start(yaml, dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
   auto viewer = Connect(server->port());
@@ -271,11 +277,7 @@ TEST(ServerLifecycle, RecordingsStayWithinTheirFileAndSizeQuota) {
   fs::create_directories(dir / "rec");
   WriteText(dir / "rec" / "older.csv", std::string(2000, '#'));
   int udp = FreeUdpPort();
-  std::string yaml = ServerSection(FreeTcpPort()) +
-                     "recording:\n  dir: " + (dir / "rec").string() + "\n  max_files: 4\n  max_mb: 0.03\n"
-                     "rooms:\n  - id: main\n    avatars: [{id: a}]\n"
-                     "ingest:\n  listeners:\n    - name: phone\n      protocol: ifacialmocap\n      address: 127.0.0.1\n"
-                     "      port: " + std::to_string(udp) + "\n      avatar: a\n";
+  std::string yaml = ServerSection(FreeTcpPort()) + RecordingRoom(dir / "rec", "  max_files: 4\n  max_mb: 0.03\n", udp);
   auto server = ServerProcess::Start(yaml, dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
   auto viewer = Connect(server->port());
