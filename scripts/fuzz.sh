@@ -55,9 +55,14 @@ for t in "${TARGETS[@]}"; do
     -print_final_stats=1 -artifact_prefix="$artifacts/")
   [ "$FUZZ_RUNS" != 0 ] && args+=(-runs="$FUZZ_RUNS")
   [ -f "fuzz/dict/${t%_fuzzer}.dict" ] && args+=(-dict="fuzz/dict/${t%_fuzzer}.dict")
+  # yaml-cpp recurses per nesting level, so nearly every config input allocates from a new call
+  # stack, and ASan's stack depot keeps each one (~1 MB per 1000 inputs: a 10 M run would pass
+  # the RSS limit). config_fuzzer runs without allocation stacks; rerun a crash with them.
+  asan=$ASAN_OPTIONS
+  [ "$t" = config_fuzzer ] && asan+=:malloc_context_size=0
   rc=0
   start=$(date +%s)
-  "$BUILD_DIR/fuzz/$t" "${args[@]}" "${dirs[@]}" > "$log" 2>&1 || rc=$?
+  ASAN_OPTIONS=$asan "$BUILD_DIR/fuzz/$t" "${args[@]}" "${dirs[@]}" > "$log" 2>&1 || rc=$?
   secs=$(( $(date +%s) - start ))
   execs=$(grep -ao 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
   speed=$(grep -ao 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
