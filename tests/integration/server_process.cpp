@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -52,8 +53,13 @@ std::unique_ptr<ServerProcess> ServerProcess::Start(const std::string& yaml, con
   std::string bin = (BinaryDir() / "server" / "splatcastd").string();
   std::string cmd = "exec " + bin + " --config " + (dir / "config.yaml").string() + " --ready-file " +
                     (dir / "ready").string() + " " + extra_args + " > " + (dir / "server.log").string() + " 2>&1";
+  const pid_t parent = getpid();
   pid_t pid = fork();
   if (pid == 0) {
+    // A test binary that crashes or is killed by ctest's timeout takes its server with it,
+    // instead of leaving a splatcastd holding ports and CPU.
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) _exit(127);
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
