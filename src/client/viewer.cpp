@@ -122,6 +122,7 @@ Status Viewer::Handle(const v1::ServerMessage& m, int64_t now_us, std::optional<
       e.decoded_us = now_us;
       e.mocap_receive_time_us = c.mocap_receive_time_us();
       e.mocap_sequence = c.mocap_sequence();
+      e.render_start_us = c.render_start_us();
       e.render_us = c.render_us();
       e.encode_us = c.encode_us();
       e.send_time_us = c.send_time_us();

@@ -46,18 +46,21 @@ int64_t SteadyUs(SteadyClock::time_point t) {
   return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
 }
 
-// The picture of the first frame the server sent `settle_ms` after `since`. Time, not a frame
-// count: frames queued while the test was busy driving the phone show the old state, and a slow
-// (sanitizer) build queues many. The server stamps send_time_us on the same steady clock.
+// The picture of the first frame the server began to render `settle_ms` after `since`. Time,
+// not a frame count: frames queued while the test was busy driving the phone show the old state,
+// and a slow build (a sanitizer, llvmpipe) queues many and takes long over each. The server
+// stamps render_start_us on the same steady clock.
 core::Image SettleSince(client::Viewer& v, uint32_t stream, SteadyClock::time_point since, int settle_ms = 500) {
   const int64_t after_us = SteadyUs(since) + int64_t(settle_ms) * 1000;
-  auto deadline = SteadyClock::now() + std::chrono::milliseconds(settle_ms + 20000);
+  auto deadline = SteadyClock::now() + std::chrono::milliseconds(settle_ms + 30000);
   while (SteadyClock::now() < deadline) {
     auto f = v.Next(200);
     if (!f) break;
-    if (*f && (*f)->decoded && (*f)->stream_id == stream && (*f)->send_time_us >= after_us) return v.last_image(stream);
+    if (*f && (*f)->decoded && (*f)->stream_id == stream && (*f)->render_start_us >= after_us) {
+      return v.last_image(stream);
+    }
   }
-  ADD_FAILURE() << "no frame sent " << settle_ms << " ms after the change";
+  ADD_FAILURE() << "no frame rendered " << settle_ms << " ms after the change";
   return v.last_image(stream);
 }
 

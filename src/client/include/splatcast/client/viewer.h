@@ -40,6 +40,7 @@ struct FrameEvent {
   int64_t decoded_us = 0;       // steady clock after decoding (== receive_us without decoding)
   int64_t mocap_receive_time_us = 0;
   uint64_t mocap_sequence = 0;
+  int64_t render_start_us = 0;  // server's steady clock (the same as ours on one machine)
   uint32_t render_us = 0;
   uint32_t encode_us = 0;
   int64_t send_time_us = 0;
