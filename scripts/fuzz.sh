@@ -56,7 +56,7 @@ for t in "${TARGETS[@]}"; do
   [ "$FUZZ_RUNS" != 0 ] && args+=(-runs="$FUZZ_RUNS")
   [ -f "fuzz/dict/${t%_fuzzer}.dict" ] && args+=(-dict="fuzz/dict/${t%_fuzzer}.dict")
   # yaml-cpp recurses per nesting level, so nearly every config input allocates from a new call
-  # stack, and ASan's stack depot keeps each one (~1 MB per 1000 inputs: a 10 M run would pass
+  # stack, and ASan's stack depot keeps each one (~1.3 MB per 1000 inputs: a 10 M run would pass
   # the RSS limit). config_fuzzer runs without allocation stacks; rerun a crash with them.
   asan=$ASAN_OPTIONS
   [ "$t" = config_fuzzer ] && asan+=:malloc_context_size=0
