@@ -40,20 +40,16 @@ core::Image WaitForChange(client::Viewer& v, uint32_t stream, const core::Image&
   return {};
 }
 
-using SteadyClock = std::chrono::steady_clock;
-
-int64_t SteadyUs(SteadyClock::time_point t) {
-  return std::chrono::duration_cast<std::chrono::microseconds>(t.time_since_epoch()).count();
-}
-
-// The picture of the first frame the server began to render `settle_ms` after `since`. Time,
-// not a frame count: frames queued while the test was busy driving the phone show the old state,
-// and a slow build (a sanitizer, llvmpipe) queues many and takes long over each. The server
-// stamps render_start_us on the same steady clock.
-core::Image SettleSince(client::Viewer& v, uint32_t stream, SteadyClock::time_point since, int settle_ms = 500) {
-  const int64_t after_us = SteadyUs(since) + int64_t(settle_ms) * 1000;
-  auto deadline = SteadyClock::now() + std::chrono::milliseconds(settle_ms + 30000);
-  while (SteadyClock::now() < deadline) {
+// The picture of the first frame the server began to render `settle_ms` from now. Time, not a
+// frame count: frames queued while the test was busy driving the phone show the old state, and
+// a slow build (a sanitizer, llvmpipe) queues many and takes long over each. The server stamps
+// render_start_us on the steady clock, the same as ours on one machine.
+core::Image Settle(client::Viewer& v, uint32_t stream, int settle_ms = 500) {
+  const auto now = std::chrono::steady_clock::now();
+  const int64_t after_us =
+      std::chrono::duration_cast<std::chrono::microseconds>(now.time_since_epoch()).count() + int64_t(settle_ms) * 1000;
+  const auto deadline = now + std::chrono::milliseconds(settle_ms + 30000);
+  while (std::chrono::steady_clock::now() < deadline) {
     auto f = v.Next(200);
     if (!f) break;
     if (*f && (*f)->decoded && (*f)->stream_id == stream && (*f)->render_start_us >= after_us) {
@@ -98,7 +94,7 @@ TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEve
   ASSERT_TRUE(room) << room.error().ToString();
   uint32_t stream = room->avatars(0).streams(0).stream_id();
   ASSERT_FALSE(WaitForChange(**v, stream, {}, 0).Empty()) << "no decoded frame\n" << server->Log();
-  core::Image neutral = SettleSince(**v, stream, SteadyClock::now());
+  core::Image neutral = Settle(**v, stream);
 
   struct Way {
     Listener listener;
@@ -114,14 +110,14 @@ TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEve
     std::string how = l.protocol + (replay ? " (replay)" : " (oscsend)");
     ASSERT_TRUE(DriveMocap(l.protocol, l.port, {{"jawOpen", 1.0f}}, replay, dir)) << how;
     ASSERT_FALSE(WaitForChange(**v, stream, neutral, 100).Empty()) << how << ": jawOpen never changed the picture";
-    DiffRegion jaw = Diff(neutral, SettleSince(**v, stream, SteadyClock::now()), 30);
+    DiffRegion jaw = Diff(neutral, Settle(**v, stream), 30);
     EXPECT_GT(jaw.changed, 200) << how;
     EXPECT_GT(jaw.cy, 0.55) << how << ": jawOpen changed pixels centred at y=" << jaw.cy;
     EXPECT_NEAR(jaw.cx, 0.5, 0.1) << how;
     EXPECT_GT(jaw.bottom, 10 * jaw.top) << how << ": the upper face must stay";
 
     ASSERT_TRUE(DriveMocap(l.protocol, l.port, {{"jawOpen", 0.0f}, {"eyeBlinkLeft", 1.0f}}, replay, dir)) << how;
-    core::Image blink = SettleSince(**v, stream, SteadyClock::now());
+    core::Image blink = Settle(**v, stream);
     DiffRegion eye = Diff(neutral, blink, 30);
     EXPECT_GT(eye.changed, 30) << how << ": eyeBlinkLeft changed nothing";
     EXPECT_LT(eye.cy, 0.5) << how << ": eyeBlinkLeft changed pixels centred at y=" << eye.cy;
@@ -130,7 +126,7 @@ TEST_P(GaussianAvatarStream, MouthFollowsJawOpenAndTheLeftEyeFollowsBlinkOverEve
     EXPECT_GT(eye.top, 5 * eye.bottom) << how << ": the mouth must be closed again";
 
     ASSERT_TRUE(DriveMocap(l.protocol, l.port, {{"eyeBlinkLeft", 0.0f}}, replay, dir)) << how;
-    EXPECT_LT(Diff(neutral, SettleSince(**v, stream, SteadyClock::now()), 30).changed, 30) << how << ": back to neutral";
+    EXPECT_LT(Diff(neutral, Settle(**v, stream), 30).changed, 30) << how << ": back to neutral";
   }
   EXPECT_NE(server->Log().find(backend == "gl" ? "renderer gl:" : "renderer cpu"), std::string::npos)
       << "rendered on the requested backend\n" << server->Log();
