@@ -1,11 +1,15 @@
 // <utility> must come before Boost 1.74 Asio with g++ 12 in C++20 (build-notes.md).
+#include <netinet/in.h>
 #include <pthread.h>
+#include <sys/socket.h>
 #include <splatcast/core/log.h>
 #include <splatcast/ingest/ingest.h>
 
 #include <algorithm>
 #include <boost/asio.hpp>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <set>
@@ -20,7 +24,10 @@ using udp = asio::ip::udp;
 using boost::system::error_code;
 
 constexpr size_t kMaxDatagram = 65536;
-constexpr int kBatch = 64;  // datagrams read per wake-up before yielding to timers/other sockets
+// recvmmsg reads up to kRecvBatch datagrams per call, and a wake-up makes at most
+// kRecvCallsPerWake calls before yielding to timers and the other sockets (then resumes at once).
+constexpr int kRecvBatch = 32;
+constexpr int kRecvCallsPerWake = 8;
 constexpr int64_t kWarnIntervalUs = 10'000'000;
 
 int64_t NowUs() {
@@ -34,6 +41,26 @@ asio::ip::address Normalize(const asio::ip::address& a) {
     return asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
   }
   return a;
+}
+
+// The sender of a datagram read with recvmmsg; false for an address family we do not serve.
+bool ToEndpoint(const sockaddr_storage& from, socklen_t length, udp::endpoint* out) {
+  if (from.ss_family == AF_INET && length >= socklen_t(sizeof(sockaddr_in))) {
+    sockaddr_in in{};
+    std::memcpy(&in, &from, sizeof(in));
+    *out = udp::endpoint(asio::ip::address_v4(ntohl(in.sin_addr.s_addr)), ntohs(in.sin_port));
+    return true;
+  }
+  if (from.ss_family == AF_INET6 && length >= socklen_t(sizeof(sockaddr_in6))) {
+    sockaddr_in6 in6{};
+    std::memcpy(&in6, &from, sizeof(in6));
+    asio::ip::address_v6::bytes_type bytes;
+    std::memcpy(bytes.data(), &in6.sin6_addr, bytes.size());
+    *out = udp::endpoint(Normalize(asio::ip::address_v6(bytes, in6.sin6_scope_id)),
+                         ntohs(in6.sin6_port));
+    return true;
+  }
+  return false;
 }
 
 std::string Format(const udp::endpoint& ep) {
@@ -187,9 +214,20 @@ struct Delivery {
   Frame frame;
 };
 
+// What recvmmsg fills for one datagram besides its bytes.
+struct RecvSlot {
+  sockaddr_storage from{};
+  alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(uint32_t)) + 64> control{};  // SO_RXQ_OVFL
+};
+
 struct Listener {
   Listener(asio::io_context& io, ListenerOptions o)
-      : options(std::move(o)), socket(io), poll_timer(io), resume_timer(io), buffer(kMaxDatagram) {}
+      : options(std::move(o)),
+        socket(io),
+        poll_timer(io),
+        resume_timer(io),
+        // Not zeroed: the kernel writes each slot, and a small datagram touches only one page.
+        buffers(new std::byte[kRecvBatch * kMaxDatagram]) {}
 
   // Guarded by mutex: options' routing fields, patterns, senders, stats.
   mutable std::mutex mutex;
@@ -201,34 +239,87 @@ struct Listener {
   // address bound to different avatars stay apart.
   std::map<SenderKey, SenderState> senders;
   ListenerStats stats;
-  TokenBucket bucket;
+  TokenBucket bucket;  // charged by routed datagrams only
   int64_t last_warn_us = 0;
   uint64_t errors_since_warn = 0;
   uint64_t datagrams_at_last_log = 0;
+  uint32_t last_drop_count = 0;  // the kernel's cumulative SO_RXQ_OVFL count, as last seen
 
   // Touched only on the ingest thread.
   uint16_t port = 0;
   udp::socket socket;
-  udp::endpoint remote;
   asio::steady_timer poll_timer;
   asio::steady_timer resume_timer;
   bool poll_armed = false;
-  std::vector<std::byte> buffer;
+  std::unique_ptr<std::byte[]> buffers;  // kRecvBatch slots of kMaxDatagram bytes
+  std::array<RecvSlot, kRecvBatch> slots;
+  std::array<iovec, kRecvBatch> iovs{};
+  std::array<mmsghdr, kRecvBatch> msgs{};
   std::vector<Frame> scratch;
+  int64_t last_read_error_warn_us = 0;
 
-  // Caller holds mutex.
-  std::string Route(const udp::endpoint& ep) const {
+  std::span<const std::byte> Datagram(int i) const {
+    return {buffers.get() + size_t(i) * kMaxDatagram, msgs[size_t(i)].msg_len};
+  }
+
+  // Resets the recvmmsg headers (the kernel overwrites lengths and flags).
+  void PrepareBatch() {
+    for (size_t i = 0; i < size_t(kRecvBatch); ++i) {
+      iovs[i] = {buffers.get() + i * kMaxDatagram, kMaxDatagram};
+      msghdr& h = msgs[i].msg_hdr;
+      h = {};
+      h.msg_name = &slots[i].from;
+      h.msg_namelen = sizeof(slots[i].from);
+      h.msg_iov = &iovs[i];
+      h.msg_iovlen = 1;
+      h.msg_control = slots[i].control.data();
+      h.msg_controllen = slots[i].control.size();
+      msgs[i].msg_len = 0;
+    }
+  }
+
+  // Caller holds mutex. SO_RXQ_OVFL rides along whenever the socket has dropped anything: the
+  // cumulative count (uint32, wraps) at the time the datagram was queued.
+  void CountKernelDrops(msghdr& h) {
+    for (cmsghdr* c = CMSG_FIRSTHDR(&h); c != nullptr; c = CMSG_NXTHDR(&h, c)) {
+      if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SO_RXQ_OVFL) continue;
+      if (c->cmsg_len < CMSG_LEN(sizeof(uint32_t))) continue;
+      uint32_t count = 0;
+      std::memcpy(&count, CMSG_DATA(c), sizeof(count));
+      stats.kernel_drops += uint32_t(count - last_drop_count);
+      last_drop_count = count;
+    }
+  }
+
+  // Caller holds mutex. The avatar this sender feeds, or nullptr for an unknown sender.
+  const std::string* Route(const udp::endpoint& ep) const {
     for (const auto& [pattern, avatar] : bindings) {
-      if (Matches(pattern, ep)) return avatar;
+      if (Matches(pattern, ep)) return &avatar;
     }
-    if (options.avatar.empty()) return {};
-    if (allowed.empty()) return options.avatar;
+    if (options.avatar.empty()) return nullptr;
+    if (allowed.empty()) return &options.avatar;
     for (const Pattern& p : allowed) {
-      if (Matches(p, ep)) return options.avatar;
+      if (Matches(p, ep)) return &options.avatar;
     }
-    return {};
+    return nullptr;
   }
 };
+
+// Asks for `bytes` of receive buffer (SO_RCVBUF, capped by net.core.rmem_max; then
+// SO_RCVBUFFORCE, which CAP_NET_ADMIN may use past the cap). Best effort: returns what is in
+// effect, as getsockopt reports it.
+int SetReceiveBuffer(int fd, int bytes) {
+  int actual = 0;
+  socklen_t length = sizeof(actual);
+  if (bytes > 0) {
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &bytes, sizeof(bytes));
+    ::getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &actual, &length);
+    if (actual < bytes) ::setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof(bytes));
+  }
+  length = sizeof(actual);
+  ::getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &actual, &length);
+  return actual;
+}
 
 }  // namespace
 
@@ -285,9 +376,8 @@ struct Ingest::Impl {
     deliveries.clear();
   }
 
-  SenderState& FindOrAddSender(Listener& l, const SenderKey& key) {
-    auto it = l.senders.find(key);
-    if (it != l.senders.end()) return it->second;
+  // Caller holds l.mutex.
+  SenderState& AddSender(Listener& l, const SenderKey& key) {
     if (int(l.senders.size()) >= options.max_senders_per_listener) {
       auto oldest = std::min_element(l.senders.begin(), l.senders.end(), [](auto& a, auto& b) {
         return a.second.last_seen_us < b.second.last_seen_us;
@@ -300,32 +390,46 @@ struct Ingest::Impl {
     return l.senders.emplace(key, std::move(s)).first->second;
   }
 
-  // Returns false when the listener's flood limit is reached (the caller pauses reading).
-  bool OnDatagram(Listener& l, size_t n, std::vector<Delivery>& out) {
-    const int64_t now = NowUs();
-    std::lock_guard lock(l.mutex);
-    ++l.stats.datagrams;
-    l.stats.bytes += n;
-    if (!l.bucket.Take(now)) {
-      ++l.stats.rate_limited;
-      return false;
-    }
-    const udp::endpoint ep(Normalize(l.remote.address()), l.remote.port());
-    std::string avatar = l.Route(ep);
-    if (avatar.empty()) {
+  // Caller holds l.mutex. The route comes first and costs unknown senders nothing else: no
+  // bucket is charged, no state is created, nothing is logged. Returns false when the listener's
+  // bucket is empty (the caller pauses reading); only routed datagrams can empty it.
+  bool OnDatagram(Listener& l, const udp::endpoint& ep, std::span<const std::byte> datagram,
+                  int64_t now, std::vector<Delivery>& out) {
+    const std::string* route = l.Route(ep);
+    if (route == nullptr) {
       ++l.stats.unknown_senders;
       return true;
     }
-    SenderState& s = FindOrAddSender(l, SenderKey(ep.address(), avatar));
+    const SenderKey key(ep.address(), *route);
+    auto it = l.senders.find(key);
+    bool charged = false;
+    SenderState* state = nullptr;
+    if (it != l.senders.end()) {
+      state = &it->second;
+    } else {
+      // A new decoder state is decoder work: a flood from many (spoofed) addresses on a listener
+      // open to anyone is bounded by the listener's bucket before it creates any state.
+      if (!l.bucket.Take(now)) {
+        ++l.stats.rate_limited;
+        return false;
+      }
+      charged = true;
+      state = &AddSender(l, key);
+    }
+    SenderState& s = *state;
     ++s.datagrams;
     s.last_seen_us = now;
-    if (!s.bucket.Take(now)) {
+    if (!s.bucket.Take(now)) {  // this sender's excess never reaches the listener's bucket
       ++l.stats.rate_limited;
       return true;
     }
+    if (!charged && !l.bucket.Take(now)) {
+      ++l.stats.rate_limited;
+      return false;
+    }
     const auto before = s.decoder->counters().messages;
     l.scratch.clear();
-    const Status st = s.decoder->Feed(std::span(l.buffer.data(), n), now, l.scratch);
+    const Status st = s.decoder->Feed(datagram, now, l.scratch);
     const auto& after = s.decoder->counters().messages;
     for (int k = 0; k < osc::kNumMessageKinds; ++k) l.stats.messages[k] += after[k] - before[k];
     if (!st) {
@@ -340,43 +444,100 @@ struct Ingest::Impl {
       }
     }
     s.frames += l.scratch.size();
-    for (Frame& f : l.scratch) out.push_back({avatar, std::move(f)});
+    for (Frame& f : l.scratch) out.push_back({*route, std::move(f)});
     return true;
   }
 
-  void StartReceive(Listener& l) {
-    l.socket.async_receive_from(
-        asio::buffer(l.buffer.data(), l.buffer.size()), l.remote,
-        [this, &l](const error_code& ec, size_t n) {
+  // The `n` datagrams of the last recvmmsg, under one lock. False: the listener's bucket is empty.
+  bool OnBatch(Listener& l, int n, std::vector<Delivery>& out) {
+    const int64_t now = NowUs();
+    std::lock_guard lock(l.mutex);
+    bool keep_reading = true;
+    for (int i = 0; i < n; ++i) {
+      mmsghdr& m = l.msgs[size_t(i)];
+      l.CountKernelDrops(m.msg_hdr);
+      ++l.stats.datagrams;
+      l.stats.bytes += m.msg_len;
+      udp::endpoint ep;
+      if (!ToEndpoint(l.slots[size_t(i)].from, m.msg_hdr.msg_namelen, &ep)) {
+        ++l.stats.unknown_senders;
+        continue;
+      }
+      // The rest of a batch is still routed and counted after the bucket runs dry.
+      keep_reading = OnDatagram(l, ep, l.Datagram(i), now, out) && keep_reading;
+    }
+    return keep_reading;
+  }
+
+  // Drains the socket: recvmmsg until it would block, then waits for readiness with Asio's
+  // reactor (edge-triggered, hence the drain). After kRecvCallsPerWake full batches it yields
+  // (post) so timers and other listeners run; when the listener's bucket is empty it pauses.
+  void ReadSome(Listener& l) {
+    if (!l.socket.is_open()) return;
+    enum class Next { kWait, kYield, kPause, kRetry } next = Next::kYield;
+    std::vector<Delivery> deliveries;
+    for (int call = 0; call < kRecvCallsPerWake; ++call) {
+      l.PrepareBatch();
+      const int n = ::recvmmsg(l.socket.native_handle(), l.msgs.data(), kRecvBatch, MSG_DONTWAIT,
+                               nullptr);
+      if (n < 0) {
+        const int err = errno;
+        if (err == EINTR) continue;
+        if (err == EAGAIN || err == EWOULDBLOCK) {
+          next = Next::kWait;
+          break;
+        }
+        // ECONNREFUSED and friends (ICMP) are transient; anything else is retried after a pause,
+        // never spun on.
+        const int64_t now = NowUs();
+        if (now - l.last_read_error_warn_us >= kWarnIntervalUs) {
+          SPLATCAST_LOG_WARN("ingest", "{}: recvmmsg failed: {}", l.options.name,
+                             std::strerror(err));
+          l.last_read_error_warn_us = now;
+        }
+        next = Next::kRetry;
+        break;
+      }
+      if (!OnBatch(l, n, deliveries)) {
+        next = Next::kPause;
+        break;
+      }
+      if (n < kRecvBatch) {  // it would block now
+        next = Next::kWait;
+        break;
+      }
+    }
+    Deliver(l, deliveries);
+    ArmPoll(l);
+    switch (next) {
+      case Next::kWait:
+        l.socket.async_wait(udp::socket::wait_read, [this, &l](const error_code& ec) {
           if (ec == asio::error::operation_aborted || !l.socket.is_open()) return;
-          std::vector<Delivery> deliveries;
-          bool keep_reading = !ec;  // on a socket error, retry after a pause, never spin
-          if (!ec) {
-            keep_reading = OnDatagram(l, n, deliveries);
-            for (int i = 1; i < kBatch && keep_reading; ++i) {
-              error_code rec;
-              const size_t m = l.socket.receive_from(asio::buffer(l.buffer.data(), l.buffer.size()),
-                                                     l.remote, 0, rec);
-              if (rec) break;  // would_block: drained
-              keep_reading = OnDatagram(l, m, deliveries);
-            }
-          }
-          Deliver(l, deliveries);
-          ArmPoll(l);
-          if (keep_reading) {
-            StartReceive(l);
-            return;
-          }
-          int64_t wait_us = 10'000;
-          if (!ec) {
-            std::lock_guard lock(l.mutex);
-            wait_us = std::max<int64_t>(1000, l.bucket.WaitUs(NowUs()));
-          }
-          l.resume_timer.expires_after(std::chrono::microseconds(wait_us));
-          l.resume_timer.async_wait([this, &l](const error_code& tec) {
-            if (!tec) StartReceive(l);
-          });
+          if (ec) return PauseReading(l, 10'000);
+          ReadSome(l);
         });
+        return;
+      case Next::kYield:
+        asio::post(io, [this, &l] { ReadSome(l); });
+        return;
+      case Next::kPause: {
+        int64_t wait_us = 0;
+        {
+          std::lock_guard lock(l.mutex);
+          wait_us = std::max<int64_t>(1000, l.bucket.WaitUs(NowUs()));
+        }
+        return PauseReading(l, wait_us);
+      }
+      case Next::kRetry:
+        return PauseReading(l, 10'000);
+    }
+  }
+
+  void PauseReading(Listener& l, int64_t wait_us) {
+    l.resume_timer.expires_after(std::chrono::microseconds(wait_us));
+    l.resume_timer.async_wait([this, &l](const error_code& ec) {
+      if (!ec) ReadSome(l);
+    });
   }
 
   void ArmPoll(Listener& l) {
@@ -465,6 +626,7 @@ Status Options::Validate() const {
   if (!(max_datagrams_per_sender > 0)) return bad("max_datagrams_per_sender", "must be > 0");
   if (!(max_datagrams_per_listener > 0)) return bad("max_datagrams_per_listener", "must be > 0");
   if (max_senders_per_listener < 1) return bad("max_senders_per_listener", "must be >= 1");
+  if (receive_buffer_bytes < 0) return bad("receive_buffer_bytes", "must be >= 0 (0 = as is)");
   if (stats_log_interval_s < 0) return bad("stats_log_interval_s", "must be >= 0");
   if (decoder.commit_timeout_us <= 0) return bad("decoder.commit_timeout_us", "must be > 0");
   if (decoder.vmc_timer_commit_us <= 0) return bad("decoder.vmc_timer_commit_us", "must be > 0");
@@ -499,7 +661,13 @@ Result<std::unique_ptr<Ingest>> Ingest::Start(Options options) {
     if (ec) return MakeError(ErrorCode::kUnavailable, where + "cannot open: " + ec.message());
     l->socket.bind(local, ec);
     if (ec) return MakeError(ErrorCode::kUnavailable, where + "cannot bind: " + ec.message());
-    l->socket.set_option(udp::socket::receive_buffer_size(1 << 20), ec);  // best effort
+    l->stats.receive_buffer_bytes =
+        SetReceiveBuffer(l->socket.native_handle(), impl->options.receive_buffer_bytes);
+    if (const int one = 1;
+        ::setsockopt(l->socket.native_handle(), SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof(one)) != 0) {
+      SPLATCAST_LOG_WARN("ingest", "{}: SO_RXQ_OVFL unavailable ({}): kernel drops not counted",
+                         lo.name, std::strerror(errno));
+    }
     l->socket.non_blocking(true, ec);
     if (ec) return MakeError(ErrorCode::kUnavailable, where + ec.message());
     l->port = l->socket.local_endpoint(ec).port();
@@ -507,10 +675,14 @@ Result<std::unique_ptr<Ingest>> Ingest::Start(Options options) {
     impl->listeners.push_back(std::move(l));
   }
   for (const auto& l : impl->listeners) {
-    impl->StartReceive(*l);
-    SPLATCAST_LOG_INFO("ingest", "listening for {} on udp {}:{} (avatar '{}', {} sender bindings)",
+    Listener* raw_listener = l.get();
+    asio::post(impl->io, [impl = impl.get(), raw_listener] { impl->ReadSome(*raw_listener); });
+    SPLATCAST_LOG_INFO("ingest",
+                       "listening for {} on udp {}:{} (avatar '{}', {} sender bindings, {} allowed "
+                       "senders, SO_RCVBUF {} bytes)",
                        osc::ToString(l->options.protocol), l->options.address, l->port,
-                       l->options.avatar, l->bindings.size());
+                       l->options.avatar, l->bindings.size(), l->allowed.size(),
+                       l->stats.receive_buffer_bytes);
   }
   impl->ScheduleStatsLog();
   Impl* raw = impl.get();
@@ -694,6 +866,9 @@ std::string PrometheusText(const std::vector<ListenerStats>& stats) {
          &ListenerStats::unknown_senders);
   simple("rate_limited_datagrams_total", "Datagrams dropped by the flood limits.",
          &ListenerStats::rate_limited);
+  simple("kernel_drops_total",
+         "Datagrams the kernel dropped before they were read (receive buffer full, SO_RXQ_OVFL).",
+         &ListenerStats::kernel_drops);
   simple("frames_committed_total", "Frames published to an avatar mailbox.",
          &ListenerStats::frames_committed);
   simple("frames_dropped_total", "Published frames overwritten before anyone read them.",

@@ -14,11 +14,19 @@
 // Bindings can be changed at run time (BindAvatar, BindSender, SetAllowedSenders).
 //
 // Every sender address gets its own decoder per avatar (Face Cap and VMC frames span many
-// datagrams; the source port may change between datagrams, as with one oscsend per message). Floods
-// are bounded twice: a per-sender token bucket drops excess datagrams unparsed, and a per-listener
-// bucket stops reading the socket until it refills (the kernel then drops), so a flood costs at
-// most the configured datagram rate of CPU. Nothing is logged per datagram: rejections are
-// counted, and warnings are rate-limited to one per listener every 10 s.
+// datagrams; the source port may change between datagrams, as with one oscsend per message).
+//
+// Floods. The route is checked first, before any rate limit: a datagram from an unknown sender
+// costs one read and one pattern match, is counted (`unknown_senders`) and dropped, creates no
+// decoder state, logs nothing and is charged to no bucket, so a stranger's flood never spends an
+// allowed phone's budget nor pauses the socket. Routed datagrams then pass two token buckets: the
+// sender's own (excess dropped unparsed) and the listener's, which bounds the decoder work of all
+// routed senders together (it matters on a listener open to anyone, where a flood from many
+// addresses is routed); when it is empty the listener stops reading until it refills (the kernel
+// then drops). The socket is drained with recvmmsg into a large SO_RCVBUF, and the kernel's own
+// drops (receive buffer full) are read from SO_RXQ_OVFL and counted in `kernel_drops`. Nothing is
+// logged per datagram: rejections are counted, and warnings are rate-limited to one per listener
+// every 10 s.
 #pragma once
 
 #include <splatcast/arkit/blendshapes.h>
@@ -62,8 +70,14 @@ struct Options {
   osc::DecoderOptions decoder;
   // Flood limits (token buckets, burst = a tenth of a second's worth, at least 100). A Face Cap
   // phone sends about 57 datagrams per frame, 3,400 a second at 60 Hz.
-  double max_datagrams_per_sender = 20000;     // per second; excess dropped unparsed
-  double max_datagrams_per_listener = 100000;  // per second; excess: the socket pauses
+  double max_datagrams_per_sender = 20000;  // per second; excess dropped unparsed
+  // Per second, of datagrams from bound or allowed senders (unknown senders are never charged);
+  // excess: the socket pauses until the bucket refills.
+  double max_datagrams_per_listener = 100000;
+  // SO_RCVBUF asked for each socket; the kernel caps it at net.core.rmem_max, and then
+  // SO_RCVBUFFORCE is tried (CAP_NET_ADMIN). 4 MiB holds about 20 ms of a 200k datagrams/s flood
+  // of small datagrams. 0 = the system default (net.core.rmem_default).
+  int receive_buffer_bytes = 4 << 20;
   int max_senders_per_listener = 64;           // decoder states kept; least recent evicted
   int stats_log_interval_s = 60;               // one stats line per listener; 0 = never
 
@@ -77,12 +91,17 @@ struct ListenerStats {
   osc::Protocol protocol = osc::Protocol::kFaceCap;
   uint16_t port = 0;
   std::string avatar;
-  uint64_t datagrams = 0;  // read from the socket
+  int receive_buffer_bytes = 0;  // SO_RCVBUF in effect, as getsockopt reports it
+  uint64_t datagrams = 0;        // read from the socket
   uint64_t bytes = 0;
   std::array<uint64_t, osc::kNumMessageKinds> messages{};  // decoded, by osc::MessageKind
   uint64_t parse_errors = 0;      // datagrams rejected by the decoder (malformed or invalid)
   uint64_t unknown_senders = 0;   // datagrams from senders neither bound nor allowed: ignored
   uint64_t rate_limited = 0;      // datagrams dropped by the flood limits
+  // Datagrams the kernel dropped before we read them (receive buffer full), from SO_RXQ_OVFL.
+  // The kernel reports the count with the next datagram read, so drops at the very end of a
+  // burst show once another datagram arrives.
+  uint64_t kernel_drops = 0;
   uint64_t frames_committed = 0;  // frames published to a mailbox
   uint64_t frames_dropped = 0;    // published frames overwritten before anyone read them
   std::string last_error;         // the latest parse error, for diagnostics
