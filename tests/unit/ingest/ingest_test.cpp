@@ -1,7 +1,12 @@
 // Ingest over real loopback UDP: liblo's oscsend and the replay engine as senders, routing,
 // allowlist, rebinding, hostile datagrams and floods. Everything binds 127.0.0.1 on ephemeral
-// ports and is bounded in count and time.
+// ports (a stranger sends from 127.0.0.2, which Linux loopback accepts as a source) and is
+// bounded in count and time.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 #include <splatcast/core/file.h>
 #include <splatcast/dataset/sequence.h>
 #include <splatcast/ingest/ingest.h>
@@ -11,6 +16,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <filesystem>
 #include <mutex>
 #include <thread>
@@ -86,6 +93,50 @@ BlendshapeFrame Frame(int i) {
   f.timestamp_s = i / 30.0;
   return f;
 }
+
+// A UDP socket bound to a chosen loopback source address (127.0.0.x), sending to 127.0.0.1.
+class BoundSender {
+ public:
+  BoundSender(const char* source, uint16_t port) : fd_(::socket(AF_INET, SOCK_DGRAM, 0)) {
+    sockaddr_in local{};
+    local.sin_family = AF_INET;
+    ::inet_pton(AF_INET, source, &local.sin_addr);
+    bound_ = fd_ >= 0 && ::bind(fd_, reinterpret_cast<sockaddr*>(&local), sizeof(local)) == 0;
+    target_.sin_family = AF_INET;
+    target_.sin_port = htons(port);
+    target_.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  }
+  ~BoundSender() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  BoundSender(const BoundSender&) = delete;
+  BoundSender& operator=(const BoundSender&) = delete;
+  bool ok() const { return bound_; }
+  bool Send(std::span<const std::byte> d) {
+    return ::sendto(fd_, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&target_),
+                    sizeof(target_)) == ssize_t(d.size());
+  }
+  // `count` copies of `d` with sendmmsg; returns how many the kernel took.
+  int SendCopies(std::span<const std::byte> d, int count) {
+    std::vector<iovec> iov{size_t(count)};
+    std::vector<mmsghdr> msgs{size_t(count)};
+    for (size_t i = 0; i < size_t(count); ++i) {
+      iov[i] = {const_cast<std::byte*>(d.data()), d.size()};
+      msgs[i].msg_hdr = {};
+      msgs[i].msg_hdr.msg_name = &target_;
+      msgs[i].msg_hdr.msg_namelen = sizeof(target_);
+      msgs[i].msg_hdr.msg_iov = &iov[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
+    }
+    const int n = ::sendmmsg(fd_, msgs.data(), unsigned(count), 0);
+    return n < 0 ? 0 : n;
+  }
+
+ private:
+  int fd_;
+  bool bound_ = false;
+  sockaddr_in target_{};
+};
 
 // ---- LatestValue (core/latest_value.h, owned by ingest).
 
@@ -247,6 +298,10 @@ TEST(IngestLoopback, OscsendFaceCapFrameArrivesInTheMailbox) {
       metrics.find(
           "splatcast_ingest_frames_committed_total{listener=\"facecap\",protocol=\"facecap\"} 1\n"),
       std::string::npos);
+  EXPECT_NE(
+      metrics.find(
+          "splatcast_ingest_kernel_drops_total{listener=\"facecap\",protocol=\"facecap\"} 0\n"),
+      std::string::npos);
 }
 
 TEST(IngestLoopback, OscsendVmcBlendAndApply) {
@@ -308,6 +363,8 @@ TEST(IngestLoopback, ReplayRoundTripsASequenceForEveryProtocol) {
     auto s = ingest->Stats()[0];
     EXPECT_EQ(s.parse_errors, 0u);
     EXPECT_EQ(s.frames_committed, sequence.size());
+    EXPECT_EQ(s.kernel_drops, 0u);
+    EXPECT_GT(s.receive_buffer_bytes, 0);
   }
 }
 
@@ -489,6 +546,165 @@ TEST(IngestHostile, FloodIsRateLimitedAndTheListenerRecovers) {
   const uint64_t before = ingest->MailboxFor("a")->Version();
   ASSERT_TRUE(sender->Send(w).has_value());
   ASSERT_TRUE(WaitFor([&] { return ingest->MailboxFor("a")->Version() > before; }));
+}
+
+// Issue #15 item 8: the listener's bucket used to be charged before the route, so a stranger
+// flooding above it starved an allowed phone. The listener limit here (10k/s) is well under the
+// flood (paced at 50k/s, 5x) and well over the phone (57 datagrams a frame at 60 Hz, 3.4k/s).
+TEST(IngestFlood, StrangerFloodDoesNotCostAnAllowedSenderItsFrames) {
+  Options options;
+  options.listeners = {Loopback("fc", Protocol::kFaceCap, "a")};
+  options.listeners[0].allowed_senders = {"127.0.0.1"};
+  options.max_datagrams_per_listener = 10000;  // burst 1000
+  auto ingest = StartOrDie(options);
+  ASSERT_TRUE(ingest);
+  const uint16_t port = *ingest->Port("fc");
+  BoundSender phone("127.0.0.1", port);
+  BoundSender stranger("127.0.0.2", port);
+  ASSERT_TRUE(phone.ok() && stranger.ok()) << "cannot bind 127.0.0.2 on loopback";
+  const auto w51 = osc::EncodeFaceCap(Frame(0))->back();  // well-formed: commits a frame if routed
+
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> flood_sent{0};
+  const auto flood_start = std::chrono::steady_clock::now();
+  std::thread flood([&] {
+    constexpr int kBatch = 50;  // 1,000 batches a second: 50k datagrams/s
+    auto next = std::chrono::steady_clock::now();
+    while (!stop) {
+      flood_sent += stranger.SendCopies(w51, kBatch);
+      next += 1ms;
+      std::this_thread::sleep_until(next);
+    }
+  });
+  std::this_thread::sleep_for(100ms);  // the flood is on before the phone starts
+  constexpr int kFrames = 30;          // 0.5 s at 60 Hz
+  int phone_datagrams = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < kFrames; ++i) {
+    const auto datagrams = osc::EncodeFaceCap(Frame(i));
+    ASSERT_TRUE(datagrams.has_value());
+    for (const auto& d : *datagrams) {
+      ASSERT_TRUE(phone.Send(d));
+      ++phone_datagrams;
+    }
+    std::this_thread::sleep_until(t0 + (i + 1) * std::chrono::microseconds(16667));
+  }
+  std::this_thread::sleep_for(50ms);
+  stop = true;
+  flood.join();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
+  // Everything sent is read or dropped by the kernel (and counted) well within the timeout.
+  EXPECT_TRUE(WaitFor([&] {
+    auto s = ingest->Stats()[0];
+    return s.datagrams + s.kernel_drops >= uint64_t(phone_datagrams + flood_sent);
+  }, 5000ms));
+  const auto s = ingest->Stats()[0];
+  std::printf("stranger: %lld datagrams (%.0f/s); phone: %d datagrams, %d frames sent, %llu "
+              "committed; unknown %llu, rate-limited %llu, kernel drops %llu\n",
+              (long long)flood_sent.load(), double(flood_sent) / seconds, phone_datagrams, kFrames,
+              (unsigned long long)s.frames_committed, (unsigned long long)s.unknown_senders,
+              (unsigned long long)s.rate_limited, (unsigned long long)s.kernel_drops);
+  EXPECT_GT(double(flood_sent) / seconds, 2.0 * options.max_datagrams_per_listener);
+  EXPECT_EQ(s.frames_committed, uint64_t(kFrames)) << "kernel drops: " << s.kernel_drops;
+  EXPECT_EQ(s.rate_limited, 0u);  // strangers are refused, never charged
+  EXPECT_EQ(s.unknown_senders + s.kernel_drops, uint64_t(flood_sent));
+  EXPECT_EQ(s.parse_errors, 0u);
+  ASSERT_EQ(s.senders.size(), 1u);  // no decoder state for the stranger
+  EXPECT_EQ(s.senders[0].address, "127.0.0.1");
+  EXPECT_EQ(s.senders[0].frames, uint64_t(kFrames));
+}
+
+// Without an allowlist everyone is routed, and the listener's bucket still bounds the decoder
+// work of a flood that gets past the per-sender limit (here: a per-sender limit above it).
+TEST(IngestFlood, ListenerLimitStillBoundsAnOpenListener) {
+  Options options;
+  options.listeners = {Loopback("fc", Protocol::kFaceCap, "a")};
+  options.max_datagrams_per_sender = 1e6;
+  options.max_datagrams_per_listener = 1000;  // burst 100
+  auto ingest = StartOrDie(options);
+  ASSERT_TRUE(ingest);
+  BoundSender sender("127.0.0.2", *ingest->Port("fc"));
+  ASSERT_TRUE(sender.ok());
+  const auto w51 = osc::EncodeFaceCap(Frame(0))->back();
+  const auto t0 = std::chrono::steady_clock::now();
+  int sent = 0;
+  for (int i = 0; i < 100; ++i) sent += sender.SendCopies(w51, 50);
+  ASSERT_TRUE(WaitFor([&] {
+    auto s = ingest->Stats()[0];
+    return s.datagrams + s.kernel_drops >= uint64_t(sent);
+  }));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto s = ingest->Stats()[0];
+  EXPECT_GT(s.rate_limited, 0u);
+  EXPECT_LE(double(s.frames_committed), 100 + 1000 * seconds + 1);
+  EXPECT_EQ(s.unknown_senders, 0u);
+  // Reading paused and resumed: the listener serves again once the bucket refills.
+  std::this_thread::sleep_for(150ms);
+  const uint64_t before = ingest->MailboxFor("a")->Version();
+  ASSERT_TRUE(sender.Send(w51));
+  ASSERT_TRUE(WaitFor([&] { return ingest->MailboxFor("a")->Version() > before; }));
+}
+
+// SO_RXQ_OVFL: a listener with a tiny receive buffer whose thread is held (in the frame observer,
+// which runs on the ingest thread) while a burst arrives; the kernel drops what does not fit and
+// reports the count with the next datagram read.
+TEST(IngestFlood, KernelDropsAreCountedFromSoRxqOvfl) {
+  Options options;
+  options.listeners = {Loopback("fc", Protocol::kFaceCap, "a")};
+  options.receive_buffer_bytes = 4096;  // the kernel doubles it, and keeps a few datagrams
+  options.max_datagrams_per_sender = 1e6;
+  options.max_datagrams_per_listener = 1e6;
+  auto ingest = StartOrDie(options);
+  ASSERT_TRUE(ingest);
+  EXPECT_GT(ingest->Stats()[0].receive_buffer_bytes, 0);
+  EXPECT_LT(ingest->Stats()[0].receive_buffer_bytes, 65536);
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool held = false, release = false;
+  ingest->SetFrameObserver([&](const std::string&, const BlendshapeFrame&) {
+    std::unique_lock lock(mutex);
+    if (release) return;
+    held = true;
+    cv.notify_all();
+    cv.wait_for(lock, 10s, [&] { return release; });
+  });
+  BoundSender sender("127.0.0.1", *ingest->Port("fc"));
+  ASSERT_TRUE(sender.ok());
+  const auto w51 = osc::EncodeFaceCap(Frame(0))->back();
+  ASSERT_TRUE(sender.Send(w51));
+  {
+    std::unique_lock lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, 10s, [&] { return held; }));
+  }
+  EXPECT_EQ(ingest->Stats()[0].kernel_drops, 0u);
+  int burst = 0;
+  for (int i = 0; i < 40; ++i) burst += sender.SendCopies(w51, 50);
+  {
+    std::lock_guard lock(mutex);
+    release = true;
+  }
+  cv.notify_all();
+  // The drop count rides on the next datagram queued after the drops: send one more.
+  ASSERT_TRUE(WaitFor([&] { return ingest->Stats()[0].datagrams > 1; }));
+  std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(sender.Send(w51));
+  const uint64_t sent = uint64_t(burst) + 2;
+  ASSERT_TRUE(WaitFor([&] {
+    auto s = ingest->Stats()[0];
+    return s.kernel_drops > 0 && s.datagrams + s.kernel_drops >= sent;
+  })) << "datagrams " << ingest->Stats()[0].datagrams << ", kernel drops "
+      << ingest->Stats()[0].kernel_drops << " of " << sent;
+  const auto s = ingest->Stats()[0];
+  std::printf("burst of %d into SO_RCVBUF %d: %llu read, %llu dropped by the kernel\n", burst,
+              s.receive_buffer_bytes, (unsigned long long)s.datagrams,
+              (unsigned long long)s.kernel_drops);
+  EXPECT_EQ(s.datagrams + s.kernel_drops, sent);  // loopback loses nothing before the socket
+  EXPECT_EQ(s.frames_committed, s.datagrams);
+  EXPECT_NE(PrometheusText(ingest->Stats())
+                .find("splatcast_ingest_kernel_drops_total{listener=\"fc\",protocol=\"facecap\"} " +
+                      std::to_string(s.kernel_drops) + "\n"),
+            std::string::npos);
 }
 
 TEST(IngestTimer, FaceCapWithoutTongueOutCommitsOnTheTimer) {
