@@ -25,6 +25,7 @@ set(SPLATCAST_MODULE_DIRS
   src/core          # Result/Error, CHECK, logging, progress, Image, files
   src/auth          # signed, expiring room join tokens (HMAC-SHA256)
   src/lifecycle     # pod capacity (readiness, autoscaling metric) and bounded draining
+  src/rooms         # sessions, joins, roles, rate limits, coalesced room state (no I/O)
   src/arkit         # ARKit blendshape vocabulary, BlendshapeFrame, name orders
   src/formats       # NPY/NPZ, PLY, OBJ, pickle
   src/flame         # FLAME 2023 model, teeth, forward pass
