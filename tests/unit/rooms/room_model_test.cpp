@@ -178,6 +178,7 @@ TEST_F(RoomModelTest, AnIsolatedChangeGoesOutAtOnce) {
   Joined(2);
   now_ += kSecond;
   model_.Tick(now_);  // bob's join, coalesced behind alice's
+  now_ += kSecond;
   const size_t before = ev_.StatesTo(2);
   model_.SetCamera(1, "a", Camera{10, 0, 1.5f, 0}, 0, now_);
   EXPECT_EQ(ev_.StatesTo(2), before + 1);
