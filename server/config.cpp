@@ -75,6 +75,21 @@ const std::vector<Scalar>& Scalars() {
       Make("server.drain_timeout_s", "int", "20", "SIGTERM: at most this long to tell clients, finish recordings and flush queues", &ServerConfig::drain_timeout_s, ToInt),
       Make("server.token_key_file", "string", "\"\"", "HMAC key for signed room tokens (\"\" = $SPLATCAST_TOKEN_KEY_FILE if set)", &ServerConfig::token_key_file, kStr),
       Make("server.admin_token_file", "string", "\"\"", "admin token for control actions (\"\" = $SPLATCAST_ADMIN_TOKEN_FILE if set; none = open)", &ServerConfig::admin_token_file, kStr),
+      Make("server.join_timeout_s", "int", "10", "a connection that has not joined a room this long after opening (or leaving one) is closed (1008)", &ServerConfig::join_timeout_s, ToInt),
+      Make("server.max_connections_per_ip", "int", "200", "WebSocket connections from one IP address beyond this are refused (0 = no cap)", &ServerConfig::max_connections_per_ip, ToInt),
+      Make("server.room_state_interval_ms", "int", "100", "room-wide RoomState at most this often; changes in between are coalesced", &ServerConfig::room_state_interval_ms, ToInt),
+      Make("limits.messages_per_s", "float", "500", "per session: client messages of any kind per second (token bucket rate)", &ServerConfig::rate_messages_per_s, ToFloat),
+      Make("limits.messages_burst", "float", "1000", "per session: burst of messages of any kind", &ServerConfig::rate_messages_burst, ToFloat),
+      Make("limits.state_per_s", "float", "60", "per session: state changes per second (join, leave, subscribe, camera, recording, replay, binding)", &ServerConfig::rate_state_per_s, ToFloat),
+      Make("limits.state_burst", "float", "120", "per session: burst of state changes", &ServerConfig::rate_state_burst, ToFloat),
+      Make("limits.manual_per_s", "float", "90", "per session: SetBlendshapes per second (a replay from the page sends 60)", &ServerConfig::rate_manual_per_s, ToFloat),
+      Make("limits.manual_burst", "float", "180", "per session: burst of SetBlendshapes", &ServerConfig::rate_manual_burst, ToFloat),
+      Make("limits.keyframe_per_s", "float", "4", "per session: RequestKeyframe per second", &ServerConfig::rate_keyframe_per_s, ToFloat),
+      Make("limits.keyframe_burst", "float", "8", "per session: burst of RequestKeyframe", &ServerConfig::rate_keyframe_burst, ToFloat),
+      Make("limits.ping_per_s", "float", "10", "per session: Ping per second", &ServerConfig::rate_ping_per_s, ToFloat),
+      Make("limits.ping_burst", "float", "20", "per session: burst of Ping", &ServerConfig::rate_ping_burst, ToFloat),
+      Make("limits.abuse_per_s", "float", "60", "dropped messages per second a session may keep sending; past abuse_burst more, it is closed (1008)", &ServerConfig::rate_abuse_per_s, ToFloat),
+      Make("limits.abuse_burst", "float", "500", "dropped messages beyond the abuse rate before the session is closed", &ServerConfig::rate_abuse_burst, ToFloat),
       Make("render.fps", "int", "30", "frames per second per avatar (30 or 60 typical)", &ServerConfig::fps, ToInt),
       Make("render.width", "int", "512", "stream width in pixels (even)", &ServerConfig::width, ToInt),
       Make("render.height", "int", "512", "stream height in pixels (even)", &ServerConfig::height, ToInt),
@@ -94,6 +109,7 @@ const std::vector<Scalar>& Scalars() {
       Make("recording.flush_frames", "int", "30", "rows between flushes (30 at 60 Hz = 0.5 s lost at most)", &ServerConfig::recording_flush_frames, ToInt),
       Make("recording.max_mb", "float", "1024", "no new recording, and the running ones stop, once the directory holds this many MB", &ServerConfig::recording_max_mb, ToFloat),
       Make("recording.max_files", "int", "1000", "no new recording once the directory holds this many files", &ServerConfig::recording_max_files, ToInt),
+      Make("recording.max_replay_mb", "float", "256", "StartReplay refuses larger recordings (they are read on a loader thread)", &ServerConfig::recording_max_replay_mb, ToFloat),
       Make("demo.cache_dir", "string", "\"\"", "--demo: where the procedural model and avatar are generated (\"\" = ~/.cache/splatcast)", &ServerConfig::demo_cache_dir, kStr),
       Make("log.level", "string", "info", "debug, info, warn, error or off", &ServerConfig::log_level, kStr),
   };
@@ -103,6 +119,7 @@ const std::vector<Scalar>& Scalars() {
 // Keys of list entries, as they appear in the docs.
 const std::vector<ConfigKey>& ListKeys() {
   static const std::vector<ConfigKey> keys = {
+      {"server.allowed_origins", "list of string", "[]", "browser Origins allowed to open a WebSocket, e.g. https://meet.example.com (empty = any; no Origin header = allowed)"},
       {"ingest.listeners[].name", "string", "(required)", "unique listener name (logs, metrics, rebinding)"},
       {"ingest.listeners[].protocol", "string", "facecap", "facecap, vmc, livelink or ifacialmocap"},
       {"ingest.listeners[].address", "string", "0.0.0.0", "local UDP address"},
@@ -250,16 +267,42 @@ Status ServerConfig::Validate() const {
   if (max_active_rooms < 0) return bad("server.max_active_rooms", "below 0");
   if (!(ready_below > 0 && ready_below <= 1)) return bad("server.ready_below", "outside (0, 1]");
   if (drain_timeout_s < 0 || drain_timeout_s > 3600) return bad("server.drain_timeout_s", "outside 0..3600");
+  if (join_timeout_s < 1 || join_timeout_s > 3600) return bad("server.join_timeout_s", "outside 1..3600");
+  if (max_connections_per_ip < 0) return bad("server.max_connections_per_ip", "below 0");
+  if (room_state_interval_ms < 0 || room_state_interval_ms > 10000) return bad("server.room_state_interval_ms", "outside 0..10000");
+  for (const auto& o : allowed_origins) {
+    if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) {
+      return bad("server.allowed_origins", "'" + o + "' is not an origin like https://host[:port]");
+    }
+  }
+  for (auto [name, rate, burst] : {std::tuple{"messages", rate_messages_per_s, rate_messages_burst},
+                                   {"state", rate_state_per_s, rate_state_burst},
+                                   {"manual", rate_manual_per_s, rate_manual_burst},
+                                   {"keyframe", rate_keyframe_per_s, rate_keyframe_burst},
+                                   {"ping", rate_ping_per_s, rate_ping_burst},
+                                   {"abuse", rate_abuse_per_s, rate_abuse_burst}}) {
+    if (!(rate > 0) || !(burst >= 1)) return bad(std::string("limits.") + name + "_per_s", "need a rate above 0 and a burst of at least 1");
+  }
+  if (!(recording_max_replay_mb > 0)) return bad("recording.max_replay_mb", "must be above 0");
   if (rooms.empty()) return bad("rooms", "no room configured");
   std::set<std::string> room_ids, avatar_ids, listener_names;
   for (size_t r = 0; r < rooms.size(); ++r) {
     std::string where = "rooms[" + std::to_string(r) + "]";
     if (rooms[r].id.empty()) return bad(where + ".id", "missing");
     if (!room_ids.insert(rooms[r].id).second) return bad(where + ".id", "duplicate room '" + rooms[r].id + "'");
+    if (!rooms[r].token.empty() && rooms[r].token.size() < kMinRoomTokenLength) {
+      return bad(where + ".token", "shorter than " + std::to_string(kMinRoomTokenLength) +
+                                       " characters: a static room token must not be guessable (or use token_key_file)");
+    }
     for (size_t a = 0; a < rooms[r].avatars.size(); ++a) {
       const auto& av = rooms[r].avatars[a];
       std::string aw = where + ".avatars[" + std::to_string(a) + "]";
       if (av.id.empty()) return bad(aw + ".id", "missing");
+      // Avatar ids name recording files: they can never leave recording.dir.
+      if (av.id.size() > 64 || av.id[0] == '.' ||
+          av.id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") != std::string::npos) {
+        return bad(aw + ".id", "'" + av.id + "': use at most 64 of A-Z a-z 0-9 _ . - (not starting with '.')");
+      }
       if (!avatar_ids.insert(av.id).second) return bad(aw + ".id", "duplicate avatar '" + av.id + "'");
       if (av.source != "synthetic" && av.source != "avatar") return bad(aw + ".source", "'" + av.source + "' is not synthetic or avatar");
     }
@@ -308,6 +351,11 @@ Result<ServerConfig> ParseConfig(std::string_view yaml, const std::string& sourc
             if (!st) return Unexpected(st.error().WithContext(source));
             c.listeners.push_back(l);
           }
+          continue;
+        }
+        if (key == "server.allowed_origins") {
+          if (!jt->second.IsSequence()) return Unexpected(Bad(source, key, "expected a list"));
+          for (const auto& o : jt->second) c.allowed_origins.push_back(Str(o));
           continue;
         }
         if (!jt->second.IsScalar()) return Unexpected(Bad(source, key, "expected a single value"));

@@ -69,6 +69,17 @@ struct ServerConfig {
   int drain_timeout_s = 20;
   std::string token_key_file;    // "" = $SPLATCAST_TOKEN_KEY_FILE, if set
   std::string admin_token_file;  // "" = $SPLATCAST_ADMIN_TOKEN_FILE, if set
+  int join_timeout_s = 10;
+  int max_connections_per_ip = 200;
+  std::vector<std::string> allowed_origins;  // empty = any Origin
+  int room_state_interval_ms = 100;
+  // limits.*: per-session token buckets (rooms::Limits)
+  float rate_messages_per_s = 500, rate_messages_burst = 1000;
+  float rate_state_per_s = 60, rate_state_burst = 120;
+  float rate_manual_per_s = 90, rate_manual_burst = 180;
+  float rate_keyframe_per_s = 4, rate_keyframe_burst = 8;
+  float rate_ping_per_s = 10, rate_ping_burst = 20;
+  float rate_abuse_per_s = 60, rate_abuse_burst = 500;
   // render.*
   int fps = 30;
   int width = 512;
@@ -91,6 +102,7 @@ struct ServerConfig {
   int recording_flush_frames = 30;
   float recording_max_mb = 1024;  // the recording directory's size limit
   int recording_max_files = 1000;
+  float recording_max_replay_mb = 256;
   // demo.*
   std::string demo_cache_dir = "";  // "" = $XDG_CACHE_HOME/splatcast or ~/.cache/splatcast
   // ingest.*
@@ -103,6 +115,9 @@ struct ServerConfig {
   Status Validate() const;
   bool operator==(const ServerConfig&) const = default;
 };
+
+// Static room tokens shorter than this are refused (a guessable token opens the room).
+inline constexpr size_t kMinRoomTokenLength = 12;
 
 // One documented key: "server.port", its type and default as written in the docs.
 struct ConfigKey {

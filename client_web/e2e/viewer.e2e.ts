@@ -12,7 +12,7 @@ let browser: Browser;
 
 beforeAll(async () => {
   // A listener on a free UDP port instead of the demo's fixed ones, so nothing else collides.
-  server = new Daemon({ name: 'viewer', config: demoConfig({ faceCapPort: await freeUdpPort(), privateToken: 'open-sesame' }) });
+  server = new Daemon({ name: 'viewer', config: demoConfig({ faceCapPort: await freeUdpPort(), privateToken: 'open-sesame-room' }) });
   await server.start();
   browser = await launchBrowser();
 });
@@ -136,12 +136,12 @@ describe('viewer against splatcastd --demo', () => {
     expect(framesShown(await pageState(page))).toBe(0);
     await page.goto(`${server.url}/#/`);
     await page.getByLabel('Room', { exact: true }).fill('private');
-    await page.getByLabel('Token (if the room has one)').fill('open-sesame');
+    await page.getByLabel('Token (if the room has one)').fill('open-sesame-room');
     await page.getByLabel('Your name (shown to others)').fill('Tester');
     await page.getByRole('button', { name: 'Join' }).click();
     await waitFor('frames of the private room', async () => framesShown(await pageState(page), 'secret') >= 3, 30_000);
     expect(await page.locator('figure.tile .avatar-name').allTextContents()).toEqual(['Secret head']);
-    expect(page.url()).toContain('token=open-sesame');
+    expect(page.url()).toContain('token=open-sesame-room');
   });
 
   it('reconnects by itself after the server is killed and restarted', async () => {

@@ -440,7 +440,7 @@ def load_config(room="load", avatars=4, fps=30, size=256, bitrate=1000, listener
     for i in range(avatars):
         lines += [f"      - id: a{i}", "        source: synthetic"]
     if locked_room:  # a room with a token, for the bad-token tests
-        lines += ["  - id: locked", "    token: s3cret", "    avatars:",
+        lines += ["  - id: locked", "    token: s3cret-room-token", "    avatars:",
                   "      - id: locked0", "        source: synthetic"]
     phones = []
     if listeners:

@@ -66,7 +66,7 @@ def ws_cases(max_bytes):
         ("bad token", [ws_frame(2, common.join_room("locked", token="wrong"))], "error"),
         ("6 bad tokens", [ws_frame(2, common.join_room("locked", token="x%d" % i))
                           for i in range(8)], "close"),
-        ("good token", [ws_frame(2, common.join_room("locked", token="s3cret"))], "ok-room"),
+        ("good token", [ws_frame(2, common.join_room("locked", token="s3cret-room-token"))], "ok-room"),
         ("subscribe before join", [ws_frame(2, pb_len(3, pb_varint(1, 1)))], "error"),
         ("unknown stream", [ws_frame(2, join), ws_frame(2, pb_len(3, pb_varint(1, 999)))], "error"),
         ("NaN camera", [ws_frame(2, join), ws_frame(2, pb_len(5, pb_len(1, b"a0") + pb_len(

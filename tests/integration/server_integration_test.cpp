@@ -58,7 +58,7 @@ class ServerTest : public ::testing::Test {
       yaml += "      - id: " + a.id + "\n";
       if (a.id == "fan") yaml += "        idle: builtin\n";
     }
-    yaml += "  - id: locked\n    token: opensesame\n    avatars:\n      - id: secret\n";
+    yaml += "  - id: locked\n    token: open-sesame-room\n    avatars:\n      - id: secret\n";
     yaml += "ingest:\n  listeners:\n";
     for (auto& a : *avatars_) {
       a.udp_port = FreeUdpPort();
@@ -261,7 +261,7 @@ TEST_F(ServerTest, HostileWebSocketMessagesGetErrorsOrCloses) {
   auto r2 = v->Join("locked", "wrong");
   ASSERT_FALSE(r2);
   EXPECT_EQ(v->errors().back().code(), v1::Error::CODE_PERMISSION_DENIED);
-  auto r3 = v->Join("locked", "opensesame", v1::CODEC_UNSPECIFIED);
+  auto r3 = v->Join("locked", "open-sesame-room", v1::CODEC_UNSPECIFIED);
   ASSERT_TRUE(r3) << r3.error().ToString();
   // A stream of another room.
   uint32_t foreign = 1;  // the first avatar of "main"

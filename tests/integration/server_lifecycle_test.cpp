@@ -63,7 +63,7 @@ TEST(ServerAccess, SignedTokensOpenOnlyTheirRoomUntilTheyExpire) {
   std::string yaml = ServerSection(FreeTcpPort()) +
                      "rooms:\n"
                      "  - id: signed\n    token_key_file: " + (dir / "room.key").string() + "\n    avatars: [{id: a}]\n"
-                     "  - id: static\n    token: opensesame\n    avatars: [{id: b}]\n"
+                     "  - id: static\n    token: open-sesame-room\n    avatars: [{id: b}]\n"
                      "  - id: open\n    avatars: [{id: c}]\n";
   auto server = ServerProcess::Start(yaml, dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
@@ -93,9 +93,9 @@ TEST(ServerAccess, SignedTokensOpenOnlyTheirRoomUntilTheyExpire) {
   refused("signed", *other_room, "room");
   refused("signed", *other_key, "signature");
   refused("signed", "", "needs a token");
-  refused("signed", "opensesame", "");
+  refused("signed", "open-sesame-room", "");
   refused("static", *other_room, "bad token");  // no key on that room: signed tokens mean nothing
-  EXPECT_TRUE(join("static", "opensesame"));
+  EXPECT_TRUE(join("static", "open-sesame-room"));
   EXPECT_TRUE(join("open", ""));
 
   std::string metrics = HttpGet(server->port(), "/metrics");
@@ -103,7 +103,7 @@ TEST(ServerAccess, SignedTokensOpenOnlyTheirRoomUntilTheyExpire) {
   EXPECT_EQ(server->Stop(), 0);
   std::string log = server->Log();
   EXPECT_NE(log.find("refused"), std::string::npos) << "refusals are logged";
-  for (const std::string& secret : {*valid, tampered, *expired, std::string("opensesame"), std::string(kKey)}) {
+  for (const std::string& secret : {*valid, tampered, *expired, std::string("open-sesame-room"), std::string(kKey)}) {
     EXPECT_EQ(log.find(secret), std::string::npos) << "a token or key reached the log";
   }
 }
@@ -423,15 +423,15 @@ TEST(ServerLifecycle, SighupReloadsTokensAndSourcesWithoutDroppingViewers) {
            "\n    avatars:\n      - id: head\n        source: avatar\n        avatar_dir: " + avatar.string() +
            "\n        model: " + model.string() + "\n";
   };
-  std::string yaml = config("before-token");
+  std::string yaml = config("before-token-1");
   auto server = ServerProcess::Start(yaml, dir);
   ASSERT_TRUE(server->port() > 0) << server->Log();
   auto viewer = Connect(server->port());
-  ASSERT_TRUE(viewer && viewer->Join("main", "before-token", v1::CODEC_H264));
+  ASSERT_TRUE(viewer && viewer->Join("main", "before-token-1", v1::CODEC_H264));
   auto first = viewer->Next(3000);
   ASSERT_TRUE(first && *first) << server->Log();
 
-  WriteText(dir / "config.yaml", config("after-token"));
+  WriteText(dir / "config.yaml", config("after-token-22"));
   server->Signal(SIGHUP);
   std::string log;
   for (int i = 0; i < 1200 && log.find("reload:") == std::string::npos; ++i) {  // sanitizer builds: seconds
@@ -453,9 +453,9 @@ TEST(ServerLifecycle, SighupReloadsTokensAndSourcesWithoutDroppingViewers) {
   }
   EXPECT_EQ(more, 10) << "frames kept coming after the reload";
   auto old_token = Connect(server->port());
-  EXPECT_FALSE(old_token->Join("main", "before-token", v1::CODEC_UNSPECIFIED)) << "the old token no longer opens it";
+  EXPECT_FALSE(old_token->Join("main", "before-token-1", v1::CODEC_UNSPECIFIED)) << "the old token no longer opens it";
   auto new_token = Connect(server->port());
-  EXPECT_TRUE(new_token->Join("main", "after-token", v1::CODEC_UNSPECIFIED));
+  EXPECT_TRUE(new_token->Join("main", "after-token-22", v1::CODEC_UNSPECIFIED));
   EXPECT_EQ(server->Stop(), 0);
 }
 
