@@ -225,7 +225,28 @@ Status ParseRoom(const YAML::Node& n, const std::string& where, RoomConfig* out)
   return Ok();
 }
 
+// A list from the command line: "[]", "a,b" or "[a, b]".
+std::vector<std::string> SplitList(std::string v) {
+  if (v.size() >= 2 && v.front() == '[' && v.back() == ']') v = v.substr(1, v.size() - 2);
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= v.size()) {
+    size_t comma = v.find(',', start);
+    std::string item = v.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    if (!item.empty()) out.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
 Status ApplyScalar(ServerConfig* c, const std::string& key, const std::string& value) {
+  if (key == "server.allowed_origins") {  // the one list that --set may replace
+    c->allowed_origins = SplitList(value);
+    return Ok();
+  }
   for (const auto& s : Scalars()) {
     if (s.doc.key == key) {
       auto st = s.set(*c, value);

@@ -352,18 +352,33 @@ TEST_F(ServerTest, JoinAndLeaveAreBroadcast) {
   ASSERT_TRUE(snap);
   EXPECT_GE(snap->viewers_size(), 2);
   EXPECT_EQ(snap->avatars_size(), int(avatars_->size()));
-  auto joined = a->WaitFor(v1::ServerMessage::kRoomState, 2000);
-  ASSERT_TRUE(joined);
-  EXPECT_EQ(joined->room_state().event(), v1::RoomState::EVENT_VIEWER_JOINED);
-  EXPECT_EQ(joined->room_state().viewer().name(), "bob");
+  // Changes within 100 ms of each other arrive as one EVENT_CHANGED snapshot; a lone one names
+  // its viewer.
+  auto has_bob = [](const v1::RoomState& rs) {
+    return std::any_of(rs.viewers().begin(), rs.viewers().end(), [](const auto& v) { return v.name() == "bob"; });
+  };
+  while (true) {
+    auto joined = a->WaitFor(v1::ServerMessage::kRoomState, 2000);
+    ASSERT_TRUE(joined) << "no broadcast with bob in it";
+    const auto& rs = joined->room_state();
+    if (!has_bob(rs)) continue;
+    if (rs.event() == v1::RoomState::EVENT_VIEWER_JOINED) {
+      EXPECT_EQ(rs.viewer().name(), "bob");
+    }
+    EXPECT_TRUE(rs.event() == v1::RoomState::EVENT_VIEWER_JOINED || rs.event() == v1::RoomState::EVENT_CHANGED);
+    break;
+  }
   (*b)->socket().Close();
   while (true) {
     auto left = a->WaitFor(v1::ServerMessage::kRoomState, 2000);
-    ASSERT_TRUE(left) << "no VIEWER_LEFT broadcast";
-    if (left->room_state().event() == v1::RoomState::EVENT_VIEWER_LEFT) {
-      EXPECT_EQ(left->room_state().viewer().name(), "bob");
-      break;
+    ASSERT_TRUE(left) << "no broadcast without bob";
+    const auto& rs = left->room_state();
+    if (has_bob(rs)) continue;
+    if (rs.event() == v1::RoomState::EVENT_VIEWER_LEFT) {
+      EXPECT_EQ(rs.viewer().name(), "bob");
     }
+    EXPECT_TRUE(rs.event() == v1::RoomState::EVENT_VIEWER_LEFT || rs.event() == v1::RoomState::EVENT_CHANGED);
+    break;
   }
 }
 
