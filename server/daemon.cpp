@@ -818,7 +818,7 @@ class DaemonImpl final : public Daemon,
     section("splatcast_encode_seconds", "histogram", "encode time per frame and stream", encode_h);
     section("splatcast_recording_frames", "gauge", "frames written to the active recording", recording);
     if (ingest_) {
-      std::string datagrams, msgs, errors, frames;
+      std::string datagrams, msgs, errors, frames, drops;
       for (const auto& l : ingest_->Stats()) {
         std::string lab = "listener=\"" + EscapeLabel(l.name) + "\",protocol=\"" + std::string(osc::ToString(l.protocol)) + "\"";
         WriteMetric("splatcast_ingest_datagrams_total", lab, double(l.datagrams), &datagrams);
@@ -830,11 +830,13 @@ class DaemonImpl final : public Daemon,
         WriteMetric("splatcast_ingest_errors_total", lab + ",reason=\"unknown_sender\"", double(l.unknown_senders), &errors);
         WriteMetric("splatcast_ingest_errors_total", lab + ",reason=\"rate_limited\"", double(l.rate_limited), &errors);
         WriteMetric("splatcast_ingest_frames_total", lab, double(l.frames_committed), &frames);
+        WriteMetric("splatcast_ingest_kernel_drops_total", lab, double(l.kernel_drops), &drops);
       }
       section("splatcast_ingest_datagrams_total", "counter", "UDP datagrams received", datagrams);
       section("splatcast_ingest_messages_total", "counter", "mocap messages decoded, by kind", msgs);
       section("splatcast_ingest_errors_total", "counter", "datagrams rejected, by reason", errors);
       section("splatcast_ingest_frames_total", "counter", "mocap frames committed", frames);
+      section("splatcast_ingest_kernel_drops_total", "counter", "datagrams the kernel dropped: the socket's receive buffer was full (SO_RXQ_OVFL)", drops);
     }
     return o;
   }

@@ -17,6 +17,7 @@ Result<std::unique_ptr<Viewer>> Viewer::Connect(const ViewerOptions& options) {
   std::unique_ptr<Viewer> v(new Viewer());
   v->options_ = options;
   v->ws_ = std::move(*ws);
+  v->ws_->SetReadRate(options.read_bytes_per_s);
   auto welcome = v->WaitFor(v1::ServerMessage::kWelcome, options.timeout_ms);
   if (!welcome) return Unexpected(welcome.error().WithContext("waiting for Welcome"));
   v->welcome_ = welcome->welcome();

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -167,7 +168,20 @@ Status WebSocketClient::Fill(size_t need, int64_t deadline_us) {
     if (rc < 0 && errno != EINTR) return Unexpected(ErrorCode::kIo, std::string("websocket: poll: ") + std::strerror(errno));
     if (rc <= 0) continue;
     uint8_t buf[65536];
-    ssize_t r = ::recv(fd_, buf, sizeof(buf), 0);
+    size_t want = sizeof(buf);
+    if (read_rate_ > 0) {  // a token bucket of bytes, 50 ms deep
+      const int64_t now = NowUs();
+      if (read_budget_us_ == 0) read_budget_us_ = now;
+      read_budget_ = std::min(double(read_rate_) / 20, read_budget_ + double(now - read_budget_us_) * 1e-6 * double(read_rate_));
+      read_budget_us_ = now;
+      if (read_budget_ < 1) {
+        ::usleep(useconds_t(std::max(1000.0, (1 - read_budget_) * 1e6 / double(read_rate_))));
+        continue;
+      }
+      want = std::min(want, size_t(read_budget_));
+    }
+    ssize_t r = ::recv(fd_, buf, want, 0);
+    if (r > 0 && read_rate_ > 0) read_budget_ -= double(r);
     if (r == 0) {
       closed_ = true;
       return Unexpected(ErrorCode::kUnavailable, "closed (connection reset, code " + std::to_string(close_code_) + ")");

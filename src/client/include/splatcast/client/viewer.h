@@ -28,6 +28,7 @@ struct ViewerOptions {
   std::string admin_token;     // JoinRoom.admin_token (control actions, when the server has one)
   bool decode = true;          // false: count frames only (cheap, for 100-viewer runs)
   int recv_buffer_bytes = 0;   // > 0: shrink SO_RCVBUF
+  int64_t read_bytes_per_s = 0;  // > 0: read no faster (a viewer behind a slow link)
   int timeout_ms = 3000;
 };
 

@@ -37,6 +37,9 @@ class WebSocketClient {
   // Next complete data message. kUnavailable with "closed (code N: reason)" when the server
   // closed the connection, kIo on socket errors, kNotFound "timeout" when nothing arrived.
   Result<WsMessage> Receive(int timeout_ms);
+  // Reads at most this many bytes a second from now on (0 = as fast as they come): a viewer
+  // behind a slow link. Pair it with a small recv buffer so the kernel does not hide the limit.
+  void SetReadRate(int64_t bytes_per_s) { read_rate_ = bytes_per_s; }
   bool closed() const { return closed_; }
   int close_code() const { return close_code_; }
   void Close();
@@ -52,6 +55,9 @@ class WebSocketClient {
   bool closed_ = false;
   int close_code_ = 0;
   std::string close_reason_;
+  int64_t read_rate_ = 0;      // bytes/s, 0 = unlimited
+  double read_budget_ = 0;     // bytes that may be read now
+  int64_t read_budget_us_ = 0; // when the budget was last topped up
 };
 
 }  // namespace splatcast::client
