@@ -74,7 +74,7 @@ struct ServerConfig {
   std::vector<std::string> allowed_origins;  // empty = any Origin
   int room_state_interval_ms = 100;
   // limits.*: per-session token buckets (rooms::Limits)
-  float rate_messages_per_s = 500, rate_messages_burst = 1000;
+  float rate_messages_per_s = 1000, rate_messages_burst = 2000;
   float rate_state_per_s = 60, rate_state_burst = 120;
   float rate_manual_per_s = 90, rate_manual_burst = 180;
   float rate_keyframe_per_s = 4, rate_keyframe_burst = 8;

@@ -77,6 +77,8 @@ export interface SessionOptions extends SessionCallbacks {
   wallNow?: () => number;
 }
 
+export const CAMERA_INTERVAL_MS = 33;
+
 export class RoomSession {
   readonly clock = new ClockSync();
   readonly connection: Connection;
@@ -89,6 +91,9 @@ export class RoomSession {
   private subscribed = new Map<number, string>(); // stream id -> avatar id
   private jpegOnly = new Set<string>(); // avatars whose H.264 this browser cannot decode
   private pingTimer: unknown = null;
+  private cameraTimer: unknown = null;
+  private pendingCamera: { avatarId: string; camera: { yawDeg: number; pitchDeg: number; distance: number } } | null = null;
+  private lastCameraMs = -Infinity;
   private readonly timers: Timers;
   private readonly wallNow: () => number;
 
@@ -138,8 +143,25 @@ export class RoomSession {
     this.send({ case: 'ack', value: { streamId, frameId, decodeUs: Math.max(0, Math.round(decodeUs)) } });
   }
 
+  // A drag moves the camera on every pointer event (60-240 Hz); the server takes 60 state changes a
+  // second and every viewer sees the same camera, so send at most one per CAMERA_INTERVAL_MS,
+  // always ending on the latest position.
   setCamera(avatarId: string, camera: { yawDeg: number; pitchDeg: number; distance: number }): void {
-    this.send({ case: 'setCamera', value: { avatarId, camera } });
+    this.pendingCamera = { avatarId, camera };
+    if (this.cameraTimer !== null) return;
+    const wait = this.lastCameraMs + CAMERA_INTERVAL_MS - this.timers.now();
+    if (wait <= 0) return this.flushCamera();
+    this.cameraTimer = this.timers.setTimeout(() => {
+      this.cameraTimer = null;
+      this.flushCamera();
+    }, wait);
+  }
+
+  private flushCamera(): void {
+    if (!this.pendingCamera) return;
+    this.send({ case: 'setCamera', value: this.pendingCamera });
+    this.pendingCamera = null;
+    this.lastCameraMs = this.timers.now();
   }
 
   setBlendshapes(avatarId: string, weights: Record<string, number>, override: boolean): void {

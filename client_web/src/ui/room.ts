@@ -255,7 +255,7 @@ export class RoomView {
     const badge = (text: string, cls: string) => h('span', { class: `badge ${cls}` }, text);
     t.badges.replaceChildren(
       a.mocapLive ? badge('live', 'live') : badge('idle', 'idle'),
-      ...(a.manualOverride ? [badge('manual', 'manual')] : []),
+      ...(a.manualOverride ? [this.manualBadge(a)] : []),
       ...(a.recording ? [badge('● rec', 'rec')] : []),
     );
     const focus = t.el.querySelector('.focus-link') as HTMLAnchorElement;
@@ -266,6 +266,16 @@ export class RoomView {
     if (this.panel && this.panel.avatarId === a.avatarId) {
       this.panel.update({ manualOverride: a.manualOverride, recording: a.recording, camera: a.camera });
     }
+  }
+
+  // Manual control belongs to one participant: say who, so a frozen face has a name on it.
+  private manualBadge(a: AvatarInfo): HTMLElement {
+    const holder = a.manualHolder;
+    const mine = holder !== undefined && holder.sessionId === this.session.welcome?.sessionId;
+    const who = mine ? 'you' : holder?.name || 'someone';
+    const el = h('span', { class: 'badge manual' }, `manual: ${who}`);
+    el.title = `Manual blendshapes from ${who} drive this avatar until they release it or leave`;
+    return el;
   }
 
   private attachCanvas(t: Tile, view: StreamView): void {

@@ -74,6 +74,24 @@ describe('encodeClient / decodeServer', () => {
 });
 
 describe('RoomSession', () => {
+  it('sends a drag of camera moves at most every 33 ms, ending on the latest', () => {
+    const { s, factory, timers } = setup();
+    s.start();
+    factory.last.open();
+    factory.last.sent = [];
+    // A 240 Hz pointer: 240 moves in one second.
+    for (let i = 0; i < 240; i++) {
+      s.setCamera('a', { yawDeg: i, pitchDeg: 0, distance: 1.5 });
+      timers.advance(1000 / 240);
+    }
+    timers.advance(100);
+    const cams = sent(factory.last.sent).filter((b) => b.case === 'setCamera');
+    expect(cams.length).toBeGreaterThanOrEqual(25);
+    expect(cams.length).toBeLessThanOrEqual(32); // under the server's 60 state changes a second
+    const last = cams[cams.length - 1];
+    expect(last.case === 'setCamera' && last.value.camera?.yawDeg).toBe(239);
+  });
+
   it('joins with the token on open and pings for the clock', () => {
     const { s, factory } = setup();
     s.start();

@@ -97,7 +97,7 @@ inline constexpr int kNumMessageKinds = 5;
 const char* ToString(MessageKind kind);
 
 struct Limits {
-  RateLimit messages{500, 1000};  // every message
+  RateLimit messages{1000, 2000};  // every message (acks: one per frame and stream)
   RateLimit state{60, 120};       // join, leave, subscribe, camera, recording, replay, binding
   RateLimit manual{90, 180};      // set_blendshapes (a replay from the page sends 60/s)
   RateLimit keyframe{4, 8};
