@@ -43,7 +43,7 @@ rooms:
       - id: a2
         source: synthetic
   - id: locked
-    token: s3cret
+    token: s3cret-room-token
     avatars:
       - id: b1
         source: synthetic

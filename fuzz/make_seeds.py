@@ -137,7 +137,7 @@ write("client_message", "blendshapes.bin", framed([
                  'head_rotation: 0.2 head_rotation: 0.3 } }'),
     client('set_blendshapes { avatar_id: "a2" override: false }')], 1))
 write("client_message", "locked.bin", framed([
-    client('join_room { room: "locked" token: "s3cret" auto_subscribe: CODEC_JPEG }'),
+    client('join_room { room: "locked" token: "s3cret-room-token" auto_subscribe: CODEC_JPEG }'),
     client('start_recording { avatar_id: "b1" }'), client('stop_recording {}'),
     client('start_replay { avatar_id: "b1" recording: "x.csv" loop: true }'),
     client('stop_replay { avatar_id: "b1" }'), client('ping { client_time_us: 123 }'),

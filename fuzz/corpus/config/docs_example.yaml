@@ -14,7 +14,7 @@ recording:
   dir: /var/lib/splatcast/recordings
 rooms:
   - id: studio
-    token: s3cret
+    token: s3cret-room-token
     avatars:
       - id: alice
         source: avatar
