@@ -1,10 +1,15 @@
 #include <splatcast/transport/websocket_server.h>
 
 #include <libwebsockets.h>
+#include <strings.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <deque>
@@ -15,7 +20,31 @@
 
 #include <splatcast/core/log.h>
 
+#include "http_static.h"
+
 namespace splatcast::transport {
+
+namespace {
+
+// scheme://host[:port] as a browser sends it in Origin: lowercase-insensitive scheme http or
+// https, a non-empty host of printable characters without '/', '?', '#', '@' or spaces.
+bool IsValidOrigin(std::string_view origin) {
+  size_t sep = origin.find("://");
+  if (sep == std::string_view::npos) return false;
+  std::string scheme(origin.substr(0, sep));
+  std::transform(scheme.begin(), scheme.end(), scheme.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (scheme != "http" && scheme != "https") return false;
+  std::string_view host = origin.substr(sep + 3);
+  if (host.empty() || host.size() > 253 + 6) return false;
+  for (char c : host) {
+    auto u = static_cast<unsigned char>(c);
+    if (u <= 0x20 || u >= 0x7f || c == '/' || c == '?' || c == '#' || c == '@' || c == '\\') return false;
+  }
+  return host.front() != ':' && host.back() != ':';
+}
+
+}  // namespace
 
 Status ServerOptions::Validate() const {
   auto bad = [](const std::string& m) { return Unexpected(ErrorCode::kInvalidArgument, "server: " + m); };
@@ -31,6 +60,13 @@ Status ServerOptions::Validate() const {
     return bad("socket_send_buffer_bytes outside 4 KiB..64 MiB (or 0)");
   }
   if (max_sessions < 1) return bad("max_sessions below 1");
+  if (max_sessions_per_ip < 0) return bad("max_sessions_per_ip below 0 (0 = no cap)");
+  for (const std::string& origin : allowed_origins) {
+    if (!IsValidOrigin(origin)) {
+      return bad("allowed_origins: '" + origin +
+                 "' is not an origin like https://meet.example.com (scheme://host[:port], no path)");
+    }
+  }
   if (idle_ping_s < 1 || idle_ping_s > 3600) return bad("idle_ping_s outside 1..3600");
   return Ok();
 }
@@ -83,6 +119,7 @@ struct Session {
   uint16_t close_code = 1000;
   std::string close_reason;
   SessionStats stats;
+  std::string peer_ip;  // counted in sessions_per_ip_
   // Service thread only.
   OutMessagePtr current;
   size_t offset = 0;
@@ -94,10 +131,118 @@ struct PerSessionData {
   SessionId id;
 };
 
-struct HttpPerSession {
-  std::string* body;  // owned; freed on close
-  bool sent;
+// HTTP on one connection (service thread only).
+//
+// lws 4.1.6 hands over a request in LWS_CALLBACK_HTTP and then, if more bytes arrive before the
+// transaction is completed (a pipelined request, or one a client sends early), it runs them
+// through the header parser again. With the finished request still in the header table ("ah"),
+// the parser swallows the new bytes, re-runs the previous request and stops the WRITEABLE
+// callbacks (lib/roles/h1/ops-h1.c lws_read_h1, lib/roles/http/parsers.c WSI_PARSING_COMPLETE).
+// So each request is copied out and the table detached at once (lws_http_headers_detach): the
+// next request is then parsed into a fresh table and arrives as its own LWS_CALLBACK_HTTP, which
+// is queued here and answered, in order, after the one in flight. The lws transaction is
+// completed only when the queue is empty and nothing is buffered.
+struct HttpRequest {
+  enum Method { kGet, kHead, kOther } method = kGet;
+  std::string path;
 };
+
+struct HttpTransfer {
+  std::string head;         // status line and headers, not yet written ("" once written)
+  std::string body;         // an answer built in memory, or
+  StaticFile file;          // a file read from disk piece by piece (file.fd valid)
+  uint64_t offset = 0;      // next byte of body / file to send
+  uint64_t remaining = 0;   // body bytes still to send (0 for HEAD)
+  bool close_after = false; // close once sent (a method we do not serve: its body is unread)
+};
+
+struct HttpConnection {
+  std::deque<HttpRequest> queued;      // parsed, waiting for the answer in flight
+  std::optional<HttpTransfer> current;  // the answer being written
+  bool close_when_done = false;        // too many pipelined requests: answer these, then close
+};
+
+// Pipelined requests held per connection; more close the connection after the ones queued are
+// answered (a pipelining client retries what was not answered, RFC 9112 9.3.2).
+constexpr size_t kMaxQueuedHttpRequests = 32;
+// An HTTP answer that makes no progress for this long is dropped.
+constexpr int kHttpStallTimeoutS = 10;
+constexpr size_t kHttpChunkBytes = 64 * 1024;
+constexpr int64_t kRefusalLogPeriodUs = 10'000'000;
+
+// Untrusted text (an Origin header) made safe for one log line.
+std::string Printable(std::string_view text) {
+  std::string out;
+  for (char c : text.substr(0, 96)) {
+    auto u = static_cast<unsigned char>(c);
+    out += (u < 0x20 || u >= 0x7f) ? '?' : c;
+  }
+  if (text.size() > 96) out += "...";
+  return out;
+}
+
+// Refused WebSocket upgrades become one warning per ~10 s with the counts and the last example,
+// never one line per connection (a flood would otherwise flood the log too). The first refusal
+// after a quiet period is logged at once. Service thread only.
+class RefusalLog {
+ public:
+  enum Reason { kPerIp = 0, kOrigin = 1 };
+
+  void Note(Reason reason, std::string_view peer, std::string_view detail, int64_t now_us) {
+    if (pending_[0] + pending_[1] == 0) since_us_ = now_us;
+    ++pending_[reason];
+    last_peer_[reason] = Printable(peer);
+    last_detail_[reason] = Printable(detail);
+    Flush(now_us);
+  }
+
+  void Flush(int64_t now_us) {
+    uint64_t total = pending_[0] + pending_[1];
+    if (total == 0 || (logged_ && now_us - last_log_us_ < kRefusalLogPeriodUs)) return;
+    std::string what;
+    if (pending_[kPerIp]) {
+      what += std::to_string(pending_[kPerIp]) + " over max_sessions_per_ip (last from " +
+              last_peer_[kPerIp] + ")";
+    }
+    if (pending_[kOrigin]) {
+      if (!what.empty()) what += ", ";
+      what += std::to_string(pending_[kOrigin]) + " with an Origin not in allowed_origins (last '" +
+              last_detail_[kOrigin] + "' from " + last_peer_[kOrigin] + ")";
+    }
+    SPLATCAST_LOG_WARN("transport", "refused {} WebSocket upgrade(s) in the last {:.1f} s: {}", total,
+                       double(now_us - since_us_) / 1e6, what);
+    pending_ = {0, 0};
+    logged_ = true;
+    last_log_us_ = now_us;
+  }
+
+ private:
+  std::array<uint64_t, 2> pending_{0, 0};
+  std::array<std::string, 2> last_peer_;
+  std::array<std::string, 2> last_detail_;
+  int64_t since_us_ = 0;
+  int64_t last_log_us_ = 0;
+  bool logged_ = false;
+};
+
+std::string PeerIp(lws* wsi) {
+  char peer[128] = {};
+  lws_get_peer_simple(wsi, peer, sizeof(peer) - 1);
+  return peer;
+}
+
+// pread until n bytes or failure (a file that shrank under us is a failure).
+bool ReadFully(int fd, uint8_t* data, size_t n, uint64_t offset) {
+  while (n > 0) {
+    ssize_t got = ::pread(fd, data, n, off_t(offset));
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return false;
+    data += got;
+    n -= size_t(got);
+    offset += uint64_t(got);
+  }
+  return true;
+}
 
 class LwsServer final : public WebSocketServer {
  public:
@@ -122,42 +267,37 @@ class LwsServer final : public WebSocketServer {
 
   Status Init() {
     RouteLwsLogs();
-    protocols_[0] = {"http", &LwsServer::HttpCallback, sizeof(HttpPerSession), 0, 0, nullptr, 0};
+    protocols_[0] = {"http", &LwsServer::HttpCallback, 0, 0, 0, nullptr, 0};
     protocols_[1] = {"splatcast.v1", &LwsServer::WsCallback, sizeof(PerSessionData),
                      options_.fragment_bytes, 0, nullptr, options_.fragment_bytes};
     protocols_[2] = {nullptr, nullptr, 0, 0, 0, nullptr, 0};
 
-    // Dynamic endpoints first; the static (or placeholder) mount at "/" last.
-    dynamic_mounts_.resize(options_.dynamic_paths.size());
-    for (size_t i = 0; i < options_.dynamic_paths.size(); ++i) {
-      lws_http_mount& m = dynamic_mounts_[i];
-      std::memset(&m, 0, sizeof(m));
-      m.mountpoint = options_.dynamic_paths[i].c_str();
-      m.mountpoint_len = uint8_t(options_.dynamic_paths[i].size());
-      m.origin = "http";
-      m.origin_protocol = LWSMPRO_CALLBACK;
-    }
+    // ONE callback mount for every path: static files, the placeholder page and the dynamic
+    // endpoints are all answered by HttpCallback (lws 4.1's LWSMPRO_FILE mount mis-serves
+    // reused connections: a second GET got headers and no body, a missing file no answer for
+    // ~10 s, and a request pipelined behind it lost its body).
+    // (No `protocol` on the mount: with one, lws 4.1.6 holds the connection in
+    // LRS_DOING_TRANSACTION, where it leaves a pipelined request unread in the socket and its
+    // service loop spins until the answer is out. See HttpConnection for how we keep
+    // LRS_ESTABLISHED safe instead.)
     std::memset(&root_mount_, 0, sizeof(root_mount_));
     root_mount_.mountpoint = "/";
     root_mount_.mountpoint_len = 1;
-    std::error_code ec;
-    serve_files_ = !options_.static_dir.empty() &&
-                   std::filesystem::is_regular_file(std::filesystem::path(options_.static_dir) / "index.html", ec);
-    if (serve_files_) {
-      static_dir_ = std::filesystem::absolute(options_.static_dir, ec).string();
-      root_mount_.origin = static_dir_.c_str();
-      root_mount_.def = "index.html";
-      root_mount_.origin_protocol = LWSMPRO_FILE;
-    } else {
-      if (!options_.static_dir.empty()) {
+    root_mount_.origin = "http";
+    root_mount_.origin_protocol = LWSMPRO_CALLBACK;
+    if (!options_.static_dir.empty()) {
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(std::filesystem::path(options_.static_dir) / "index.html", ec)) {
+        auto root = StaticRoot::Open(options_.static_dir);
+        if (root) {
+          static_root_.emplace(std::move(*root));
+        } else {
+          SPLATCAST_LOG_WARN("transport", "{}: serving a placeholder page", root.error().message);
+        }
+      } else {
         SPLATCAST_LOG_WARN("transport", "static_dir '{}' has no index.html: serving a placeholder page",
                            options_.static_dir);
       }
-      root_mount_.origin = "http";
-      root_mount_.origin_protocol = LWSMPRO_CALLBACK;
-    }
-    for (size_t i = 0; i < dynamic_mounts_.size(); ++i) {
-      dynamic_mounts_[i].mount_next = (i + 1 < dynamic_mounts_.size()) ? &dynamic_mounts_[i + 1] : &root_mount_;
     }
 
     retry_ = {};
@@ -172,7 +312,7 @@ class LwsServer final : public WebSocketServer {
     info.port = options_.port;
     info.iface = options_.bind_address.empty() ? nullptr : options_.bind_address.c_str();
     info.protocols = protocols_;
-    info.mounts = dynamic_mounts_.empty() ? &root_mount_ : dynamic_mounts_.data();
+    info.mounts = &root_mount_;
     info.pvo = &pvo_;
     info.user = this;
     info.retry_and_idle_policy = &retry_;
@@ -204,7 +344,8 @@ class LwsServer final : public WebSocketServer {
       }
     });
     SPLATCAST_LOG_INFO("transport", "listening on {}://{}:{}{}", tls() ? "https" : "http",
-                       options_.bind_address, port_, serve_files_ ? " (static: " + static_dir_ + ")" : "");
+                       options_.bind_address, port_,
+                       static_root_ ? " (static: " + static_root_->path().string() + ")" : "");
     return Ok();
   }
 
@@ -354,13 +495,30 @@ class LwsServer final : public WebSocketServer {
       case LWS_CALLBACK_SERVER_WRITEABLE: return self->OnWritable(wsi, pss);
       case LWS_CALLBACK_CLOSED: self->OnClosed(pss); return 0;
       case LWS_CALLBACK_EVENT_WAIT_CANCELLED: self->OnWake(); return 0;
+      // lws 4.1 asks the protocol the connection is bound to, and the vhost's default protocol
+      // (this one) is bound until a mount rebinds it.
+      case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE: return self->OnConfirmUpgrade(wsi, static_cast<const char*>(in));
       default: return 0;
     }
   }
 
   int OnEstablished(lws* wsi, PerSessionData* pss) {
+    http_.erase(wsi);  // this connection served HTTP before its upgrade
     char peer[128] = {};
-    lws_get_peer_simple(wsi, peer, sizeof(peer));
+    lws_get_peer_simple(wsi, peer, sizeof(peer) - 1);
+    std::string ip = peer;
+    // OnConfirmUpgrade checked the cap already; this catches an upgrade lws took another way.
+    if (OverPerIpCap(ip)) {
+      {
+        std::lock_guard lock(mutex_);
+        ++counters_.sessions_rejected_per_ip;
+      }
+      pss->id = 0;
+      refusals_.Note(RefusalLog::kPerIp, ip, "", NowUs());
+      static const char kReason[] = "too many connections from this address";
+      lws_close_reason(wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION, (unsigned char*)kReason, sizeof(kReason) - 1);
+      return -1;
+    }
     SessionId id;
     {
       std::lock_guard lock(mutex_);
@@ -381,10 +539,12 @@ class LwsServer final : public WebSocketServer {
       auto s = std::make_unique<Session>();
       s->id = id;
       s->wsi = wsi;
+      s->peer_ip = ip;
       sessions_[id] = std::move(s);
       ++counters_.sessions_total;
     }
     pss->id = id;
+    ++sessions_per_ip_[ip];
     if (options_.socket_send_buffer_bytes > 0) {
       int bytes = options_.socket_send_buffer_bytes;
       setsockopt(lws_get_socket_fd(wsi), SOL_SOCKET, SO_SNDBUF, &bytes, sizeof(bytes));
@@ -491,9 +651,17 @@ class LwsServer final : public WebSocketServer {
 
   void OnClosed(PerSessionData* pss) {
     if (pss->id == 0) return;
+    std::string ip;
     {
       std::lock_guard lock(mutex_);
-      sessions_.erase(pss->id);
+      auto it = sessions_.find(pss->id);
+      if (it != sessions_.end()) {
+        ip = std::move(it->second->peer_ip);
+        sessions_.erase(it);
+      }
+    }
+    if (auto it = sessions_per_ip_.find(ip); it != sessions_per_ip_.end() && --it->second <= 0) {
+      sessions_per_ip_.erase(it);
     }
     handler_->OnClose(pss->id);
     pss->id = 0;
@@ -501,8 +669,9 @@ class LwsServer final : public WebSocketServer {
 
   // The loop was woken by lws_cancel_service: ask for WRITEABLE where data waits, drop stalls.
   void OnWake() {
-    std::lock_guard lock(mutex_);
     int64_t now = NowUs();
+    refusals_.Flush(now);
+    std::lock_guard lock(mutex_);
     for (auto& [id, s] : sessions_) {
       if (s->killed) continue;
       bool pending = s->current || !s->queue.empty();
@@ -524,29 +693,24 @@ class LwsServer final : public WebSocketServer {
     return it == sessions_.end() ? nullptr : it->second.get();
   }
 
+  // --- HTTP (service thread) ---
+
   static int HttpCallback(lws* wsi, enum lws_callback_reasons reason, void* user, void* in, size_t len) {
     LwsServer* self = Self(wsi);
-    auto* hps = static_cast<HttpPerSession*>(user);
     switch (reason) {
-      case LWS_CALLBACK_HTTP: return self->OnHttp(wsi, hps);
-      case LWS_CALLBACK_HTTP_WRITEABLE: {
-        if (!hps || !hps->body || hps->sent) break;
-        std::vector<uint8_t> buf(LWS_PRE + hps->body->size());
-        std::memcpy(buf.data() + LWS_PRE, hps->body->data(), hps->body->size());
-        hps->sent = true;
-        if (lws_write(wsi, buf.data() + LWS_PRE, hps->body->size(), LWS_WRITE_HTTP_FINAL) <
-            int(hps->body->size())) {
-          return 1;
-        }
-        if (lws_http_transaction_completed(wsi)) return -1;
+      case LWS_CALLBACK_HTTP: return self->OnHttp(wsi);
+      case LWS_CALLBACK_HTTP_WRITEABLE: return self->OnHttpWritable(wsi);
+      case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE: return self->OnConfirmUpgrade(wsi, static_cast<const char*>(in));
+      // A request body (only a refused method has one) is dropped. The dummy handler would
+      // complete the transaction on BODY_COMPLETION, under the answer we are still sending.
+      case LWS_CALLBACK_HTTP_BODY:
+      case LWS_CALLBACK_HTTP_BODY_COMPLETION:
         return 0;
-      }
+      // lws rebinds the protocol (HTTP_DROP_PROTOCOL) for every request, pipelined ones
+      // included, so only the end of the connection ends its state.
       case LWS_CALLBACK_CLOSED_HTTP:
-      case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
-        if (hps && hps->body) {
-          delete hps->body;
-          hps->body = nullptr;
-        }
+      case LWS_CALLBACK_WSI_DESTROY:
+        self->http_.erase(wsi);
         break;
       default:
         break;
@@ -554,59 +718,248 @@ class LwsServer final : public WebSocketServer {
     return lws_callback_http_dummy(wsi, reason, user, in, len);
   }
 
-  int OnHttp(lws* wsi, HttpPerSession* hps) {
-    if (!hps) return -1;
-    char uri[256] = {};
-    if (lws_hdr_copy(wsi, uri, sizeof(uri), WSI_TOKEN_GET_URI) <= 0) {
-      return lws_return_http_status(wsi, HTTP_STATUS_METHOD_NOT_ALLOWED, nullptr) ? -1 : 0;
-    }
+  static std::optional<std::string> CopyHeader(lws* wsi, lws_token_indexes token) {
+    int n = lws_hdr_total_length(wsi, token);
+    if (n <= 0) return std::nullopt;
+    std::vector<char> buf(size_t(n) + 1);
+    int got = lws_hdr_copy(wsi, buf.data(), n + 1, token);
+    if (got < 0) return std::nullopt;
+    return std::string(buf.data(), size_t(got));
+  }
+
+  static bool IsH2Stream(lws* wsi) { return lws_get_network_wsi(wsi) != wsi; }
+
+  // A request is parsed: note it, let go of the header table, answer from WRITEABLE.
+  int OnHttp(lws* wsi) {
     {
       std::lock_guard lock(mutex_);
       ++counters_.http_requests;
     }
-    std::string path(uri);
-    if (auto q = path.find('?'); q != std::string::npos) path.resize(q);
-    HttpResponse response;
-    bool dynamic = std::find(options_.dynamic_paths.begin(), options_.dynamic_paths.end(), path) !=
-                   options_.dynamic_paths.end();
-    if (dynamic) {
-      auto r = handler_->OnHttpGet(path);
-      if (!r) return lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr) ? -1 : 0;
-      response = std::move(*r);
-    } else if (path == "/" || path == "/index.html") {
-      response.content_type = "text/html; charset=utf-8";
-      response.body = kPlaceholderPage;
+    HttpRequest request;
+    if (lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) > 0) {
+      request.path = CopyHeader(wsi, WSI_TOKEN_GET_URI).value_or("");
+    } else if (lws_hdr_total_length(wsi, WSI_TOKEN_HEAD_URI) > 0) {
+      request.method = HttpRequest::kHead;
+      request.path = CopyHeader(wsi, WSI_TOKEN_HEAD_URI).value_or("");
     } else {
-      return lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr) ? -1 : 0;
+      request.method = HttpRequest::kOther;  // POST, PUT, ...: 405, then close
     }
-    hps->body = new std::string(std::move(response.body));
-    hps->sent = false;
-    uint8_t buf[LWS_PRE + 1024];
-    uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof(buf) - 1;
-    if (lws_add_http_common_headers(wsi, unsigned(response.status), response.content_type.c_str(),
-                                    hps->body->size(), &p, end)) {
-      return 1;
+    // A refused method may have a body that lws goes on reading: it keeps its table.
+    bool detach = request.method != HttpRequest::kOther && !IsH2Stream(wsi);
+    HttpConnection& c = http_[wsi];
+    if (c.queued.size() >= kMaxQueuedHttpRequests) {
+      c.close_when_done = true;
+    } else if (!c.close_when_done) {
+      c.queued.push_back(std::move(request));
     }
-    static const char kNoCache[] = "no-store";
-    if (lws_add_http_header_by_token(wsi, WSI_TOKEN_HTTP_CACHE_CONTROL, (const unsigned char*)kNoCache,
-                                     sizeof(kNoCache) - 1, &p, end)) {
-      return 1;
-    }
-    if (lws_finalize_write_http_header(wsi, start, &p, end)) return 1;
+    if (detach) lws_http_headers_detach(wsi);
+    lws_set_timeout(wsi, PENDING_TIMEOUT_HTTP_CONTENT, kHttpStallTimeoutS);
     lws_callback_on_writable(wsi);
     return 0;
+  }
+
+  // Builds the answer to one request (headers formatted, body or file ready).
+  HttpTransfer Answer(lws* wsi, const HttpRequest& request) {
+    bool head = request.method == HttpRequest::kHead;
+    if (request.method == HttpRequest::kOther) {
+      HttpTransfer t = Text(wsi, HTTP_STATUS_METHOD_NOT_ALLOWED, "method not allowed\n", false);
+      t.close_after = true;
+      return t;
+    }
+    std::optional<std::string> relative = SanitizeRequestPath(request.path);
+    if (!relative) return Text(wsi, HTTP_STATUS_BAD_REQUEST, "bad request path\n", head);
+    const std::string& path = request.path;
+    if (std::find(options_.dynamic_paths.begin(), options_.dynamic_paths.end(), path) !=
+        options_.dynamic_paths.end()) {
+      std::optional<HttpResponse> r = handler_->OnHttpGet(path);
+      if (!r) return Text(wsi, HTTP_STATUS_NOT_FOUND, "not found\n", head);
+      HttpTransfer t;
+      t.body = std::move(r->body);
+      Prepare(wsi, &t, unsigned(r->status), r->content_type, t.body.size(), "no-store", head);
+      return t;
+    }
+    if (!static_root_) {
+      if (relative->empty() || *relative == "index.html") {
+        HttpTransfer t;
+        t.body = kPlaceholderPage;
+        Prepare(wsi, &t, HTTP_STATUS_OK, "text/html; charset=utf-8", t.body.size(), "no-store", head);
+        return t;
+      }
+      return Text(wsi, HTTP_STATUS_NOT_FOUND, "not found\n", head);
+    }
+    HttpTransfer t;
+    switch (static_root_->Lookup(*relative, &t.file)) {
+      case StaticLookup::kFound: break;
+      case StaticLookup::kNotFound: return Text(wsi, HTTP_STATUS_NOT_FOUND, "not found\n", head);
+      case StaticLookup::kForbidden: return Text(wsi, HTTP_STATUS_FORBIDDEN, "forbidden\n", head);
+    }
+    // No validators (ETag) yet: the browser revalidates every time, which is a full download.
+    std::string type = t.file.content_type;
+    Prepare(wsi, &t, HTTP_STATUS_OK, type, t.file.size, "no-cache", head);
+    return t;
+  }
+
+  HttpTransfer Text(lws* wsi, unsigned status, std::string_view text, bool head) {
+    HttpTransfer t;
+    t.body = std::string(text);
+    Prepare(wsi, &t, status, "text/plain; charset=utf-8", t.body.size(), "no-store", head);
+    return t;
+  }
+
+  // Formats the status line and headers into t->head.
+  void Prepare(lws* wsi, HttpTransfer* t, unsigned status, const std::string& content_type, uint64_t length,
+               std::string_view cache_control, bool head) {
+    if (status >= 400) {
+      std::lock_guard lock(mutex_);
+      ++counters_.http_errors;
+    }
+    uint8_t buf[LWS_PRE + 1024];
+    uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof(buf) - 1;
+    auto add = [&](const char* name, std::string_view value) {
+      return lws_add_http_header_by_name(wsi, reinterpret_cast<const unsigned char*>(name),
+                                         reinterpret_cast<const unsigned char*>(value.data()),
+                                         int(value.size()), &p, end) == 0;
+    };
+    bool ok = lws_add_http_common_headers(wsi, status, content_type.c_str(), lws_filepos_t(length), &p, end) == 0 &&
+              add("cache-control:", cache_control) && add("x-content-type-options:", "nosniff") &&
+              (status != HTTP_STATUS_METHOD_NOT_ALLOWED || add("allow:", "GET, HEAD")) &&
+              (status != HTTP_STATUS_METHOD_NOT_ALLOWED || add("connection:", "close")) &&
+              lws_finalize_http_header(wsi, &p, end) == 0;
+    t->head = ok ? std::string(reinterpret_cast<char*>(start), size_t(p - start)) : std::string();
+    t->offset = 0;
+    t->remaining = head ? 0 : length;
+  }
+
+  // One write per WRITEABLE: the head, then the body in pieces; then the next queued answer, or
+  // the end of the lws transaction.
+  int OnHttpWritable(lws* wsi) {
+    auto it = http_.find(wsi);
+    if (it == http_.end()) return 0;
+    HttpConnection& c = it->second;
+    bool h2 = IsH2Stream(wsi);
+    if (!c.current) {
+      if (c.queued.empty()) {
+        if (lws_send_pipe_choked(wsi)) {  // never complete while lws still buffers our bytes
+          lws_callback_on_writable(wsi);
+          return 0;
+        }
+        bool close = c.close_when_done;
+        http_.erase(it);
+        if (close) return -1;
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      }
+      c.current = Answer(wsi, c.queued.front());
+      c.queued.pop_front();
+      if (c.current->head.empty()) return -1;  // the headers did not fit: give up on it
+    }
+    HttpTransfer& t = *c.current;
+    if (!t.head.empty()) {
+      // h2 ends a stream with no body on its HEADERS frame.
+      int flags = LWS_WRITE_HTTP_HEADERS | (h2 && t.remaining == 0 ? LWS_WRITE_H2_STREAM_END : 0);
+      std::vector<uint8_t> buf(LWS_PRE + t.head.size());
+      std::memcpy(buf.data() + LWS_PRE, t.head.data(), t.head.size());
+      if (lws_write(wsi, buf.data() + LWS_PRE, t.head.size(), lws_write_protocol(flags)) < int(t.head.size())) {
+        return -1;
+      }
+      t.head.clear();
+    } else if (t.remaining > 0) {
+      size_t n = size_t(std::min<uint64_t>(t.remaining, kHttpChunkBytes));
+      http_scratch_.resize(LWS_PRE + n);
+      uint8_t* data = http_scratch_.data() + LWS_PRE;
+      if (t.file.fd.valid()) {
+        if (!ReadFully(t.file.fd.get(), data, n, t.offset)) {
+          SPLATCAST_LOG_WARN("transport", "{}: read failed at byte {} ({}): closing the connection",
+                             t.file.path.string(), t.offset, std::strerror(errno));
+          return -1;
+        }
+      } else {
+        std::memcpy(data, t.body.data() + t.offset, n);
+      }
+      bool last = n == t.remaining;
+      if (lws_write(wsi, data, n, last ? LWS_WRITE_HTTP_FINAL : LWS_WRITE_HTTP) < int(n)) return -1;
+      t.offset += n;
+      t.remaining -= n;
+    }
+    lws_set_timeout(wsi, PENDING_TIMEOUT_HTTP_CONTENT, kHttpStallTimeoutS);  // progress
+    if (t.head.empty() && t.remaining == 0) {
+      bool close = t.close_after;
+      c.current.reset();
+      if (close) return -1;
+      // An h2 stream carries one request, and lws wants it completed with its last write.
+      if (h2) {
+        http_.erase(it);
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      }
+    }
+    lws_callback_on_writable(wsi);
+    return 0;
+  }
+
+  // The WebSocket upgrade, before lws accepts it: Origin and per-IP checks. A refusal is a
+  // complete HTTP answer (403 / 429) and the connection stays usable for HTTP.
+  int OnConfirmUpgrade(lws* wsi, const char* upgrade) {
+    if (!upgrade || strcasecmp(upgrade, "websocket") != 0) return 0;
+    if (http_.count(wsi)) return -1;  // an upgrade pipelined behind HTTP answers: hang up
+    if (!options_.allowed_origins.empty()) {
+      std::optional<std::string> origin = CopyHeader(wsi, WSI_TOKEN_ORIGIN);
+      if (origin && std::find(options_.allowed_origins.begin(), options_.allowed_origins.end(), *origin) ==
+                        options_.allowed_origins.end()) {
+        {
+          std::lock_guard lock(mutex_);
+          ++counters_.sessions_rejected_origin;
+        }
+        refusals_.Note(RefusalLog::kOrigin, PeerIp(wsi), *origin, NowUs());
+        return RefuseUpgrade(wsi, HTTP_STATUS_FORBIDDEN, "origin not allowed\n");
+      }
+    }
+    if (OverPerIpCap(PeerIp(wsi))) {
+      {
+        std::lock_guard lock(mutex_);
+        ++counters_.sessions_rejected_per_ip;
+      }
+      refusals_.Note(RefusalLog::kPerIp, PeerIp(wsi), "", NowUs());
+      return RefuseUpgrade(wsi, 429, "too many connections from this address\n");
+    }
+    return 0;
+  }
+
+  bool OverPerIpCap(const std::string& ip) const {
+    if (options_.max_sessions_per_ip <= 0) return false;
+    auto it = sessions_per_ip_.find(ip);
+    return it != sessions_per_ip_.end() && it->second >= options_.max_sessions_per_ip;
+  }
+
+  // Headers and body in one write; returning 1 tells lws the answer is done (it then completes
+  // the transaction itself).
+  int RefuseUpgrade(lws* wsi, unsigned status, std::string_view body) {
+    {
+      std::lock_guard lock(mutex_);
+      ++counters_.http_errors;
+    }
+    uint8_t buf[LWS_PRE + 1024];
+    uint8_t *start = buf + LWS_PRE, *p = start, *end = buf + sizeof(buf) - 1;
+    static const char kType[] = "text/plain; charset=utf-8";
+    static const char kClose[] = "close";  // lws 4.1 does not reuse a connection after this
+    if (lws_add_http_common_headers(wsi, status, kType, lws_filepos_t(body.size()), &p, end) ||
+        lws_add_http_header_by_token(wsi, WSI_TOKEN_CONNECTION, reinterpret_cast<const unsigned char*>(kClose),
+                                     int(sizeof(kClose) - 1), &p, end) ||
+        lws_finalize_http_header(wsi, &p, end) || size_t(end - p) < body.size()) {
+      return -1;
+    }
+    std::memcpy(p, body.data(), body.size());
+    p += body.size();
+    if (lws_write(wsi, start, size_t(p - start), LWS_WRITE_HTTP_HEADERS) != int(p - start)) return -1;
+    return 1;
   }
 
   ServerOptions options_;
   Handler* handler_;
   lws_protocols protocols_[3];
-  std::vector<lws_http_mount> dynamic_mounts_;
   lws_http_mount root_mount_;
   lws_retry_bo_t retry_;
   lws_protocol_vhost_options pvo_default_;
   lws_protocol_vhost_options pvo_;
-  std::string static_dir_;
-  bool serve_files_ = false;
+  std::optional<StaticRoot> static_root_;  // nullopt: the placeholder page
   int port_ = 0;
 
   mutable std::mutex mutex_;  // guards sessions_, counters_, context_ (for cancel vs destroy)
@@ -615,6 +968,11 @@ class LwsServer final : public WebSocketServer {
   ServerCounters counters_;
   SessionId next_id_ = 0;
   std::vector<uint8_t> scratch_;  // service thread only
+  // Service thread only: HTTP responses in flight, WebSocket sessions per peer IP, refusals.
+  std::unordered_map<lws*, HttpConnection> http_;
+  std::vector<uint8_t> http_scratch_;
+  std::unordered_map<std::string, int> sessions_per_ip_;
+  RefusalLog refusals_;
   std::atomic<bool> stopping_{false};
   std::atomic<bool> accepting_{true};
   std::thread thread_;

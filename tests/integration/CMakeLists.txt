@@ -25,3 +25,15 @@ splatcast_add_test(NAME server_avatar_test
   DEPS splatcast_integration_support splatcast::client
   LABELS integration)
 add_dependencies(server_avatar_test splatcastd splatcast)
+
+splatcast_add_test(NAME server_udp_flood_test
+  SOURCES server_udp_flood_test.cpp
+  DEPS splatcast_integration_support splatcast::osc splatcast::arkit
+  LABELS integration)
+add_dependencies(server_udp_flood_test splatcastd)
+
+splatcast_add_test(NAME server_hostile_test
+  SOURCES server_hostile_test.cpp
+  DEPS splatcast_integration_support splatcast::client splatcast::dataset splatcast::arkit
+  LABELS integration)
+add_dependencies(server_hostile_test splatcastd)

@@ -54,14 +54,18 @@ class Handler {
   // A stream was cut back to its next keyframe for some session. Called from the thread that
   // called Send*, without the server's lock held.
   virtual void OnKeyframeNeeded(uint32_t stream_id) = 0;
-  // GET on one of ServerOptions::dynamic_paths; nullopt gives 404.
+  // GET (or HEAD) on one of ServerOptions::dynamic_paths; nullopt gives 404.
   virtual std::optional<HttpResponse> OnHttpGet(const std::string& path) = 0;
 };
 
+// HTTP: GET and HEAD only (others get 405), on keep-alive and pipelined connections. Files come
+// from static_dir, streamed in pieces; "/" and directories serve their index.html; a malformed
+// path (no leading '/', a "." or ".." segment, NUL, control bytes, backslash) gets 400, a
+// missing or hidden file 404, a symlink out of static_dir 403.
 struct ServerOptions {
   std::string bind_address = "0.0.0.0";  // an IP address or interface name
   int port = 8080;                        // 0 = any free port (see WebSocketServer::port())
-  std::string static_dir;                 // served at "/"; empty or missing: a placeholder page
+  std::string static_dir;                 // served at "/"; empty or without index.html: a placeholder page
   std::string tls_cert_path;              // both set: HTTPS/WSS only
   std::string tls_key_path;
   std::vector<std::string> dynamic_paths = {"/healthz", "/readyz", "/metrics"};
@@ -75,6 +79,13 @@ struct ServerOptions {
   // megabytes of stale video in the kernel) in charge of a slow client's lag. 0 = kernel default.
   int socket_send_buffer_bytes = 256 * 1024;
   int max_sessions = 1000;
+  // WebSocket sessions from one peer IP address beyond this many are refused at the handshake
+  // (HTTP 429). 0 = no cap.
+  int max_sessions_per_ip = 200;
+  // Empty: any origin. Otherwise a WebSocket upgrade's Origin header must equal one of these
+  // exactly ("https://meet.example.com": scheme://host[:port], no path or trailing '/'), or the
+  // upgrade is refused (HTTP 403). An upgrade without an Origin header (not a browser) is allowed.
+  std::vector<std::string> allowed_origins;
   int idle_ping_s = 10;                   // ping an idle connection after this many seconds
 
   Status Validate() const;
@@ -84,6 +95,8 @@ struct ServerCounters {
   uint64_t sessions_open = 0;
   uint64_t sessions_total = 0;
   uint64_t sessions_rejected = 0;      // over max_sessions, or after StopAccepting()
+  uint64_t sessions_rejected_per_ip = 0;  // over max_sessions_per_ip
+  uint64_t sessions_rejected_origin = 0;  // Origin not in allowed_origins
   uint64_t sessions_dropped_stalled = 0;
   uint64_t sessions_dropped_control_overflow = 0;
   uint64_t messages_in = 0;
@@ -94,6 +107,7 @@ struct ServerCounters {
   uint64_t video_frames_out = 0;
   uint64_t video_frames_dropped = 0;   // lag: skipped to the next keyframe
   uint64_t http_requests = 0;
+  uint64_t http_errors = 0;            // answered 4xx: bad path or method, not found, forbidden
   uint64_t queued_bytes = 0;           // sum over sessions now
   uint64_t max_session_queue_bytes = 0;  // the deepest session queue now
 };
