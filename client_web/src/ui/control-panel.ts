@@ -33,6 +33,8 @@ export class ControlPanel {
   private sliders: HTMLInputElement[] = [];
   private outputs: HTMLOutputElement[] = [];
   private readonly manualSwitch: HTMLInputElement;
+  private readonly heldNote: HTMLElement;
+  private readonly expression: HTMLElement;
   private readonly recordButton: HTMLButtonElement;
   private readonly recordStatus: HTMLElement;
   private readonly replayStatus: HTMLElement;
@@ -119,9 +121,10 @@ export class ControlPanel {
     const camButton = (label: string, fn: () => Orbit) =>
       h('button', { type: 'button', onclick: () => this.setOrbit(fn()) }, label);
 
-    this.el = h('aside', { class: 'control-panel', 'aria-label': 'Avatar controls' },
-      h('section', { class: 'panel-section' },
+    this.heldNote = h('p', { class: 'status', id: 'manual-holder', role: 'status' });
+    this.expression = h('section', { class: 'panel-section' },
         h('h2', {}, 'Expression'),
+        this.heldNote,
         h('div', { class: 'switch-row' },
           this.manualSwitch,
           h('label', { for: 'manual-switch' }, 'Manual (sliders drive the avatar instead of live mocap)')),
@@ -129,7 +132,9 @@ export class ControlPanel {
           h('button', { type: 'button', id: 'reset-button', onclick: () => this.applyWeights(neutralWeights()) },
             'Reset'),
           ...presetButtons),
-        ...groups),
+        ...groups);
+    this.el = h('aside', { class: 'control-panel', 'aria-label': 'Avatar controls' },
+      this.expression,
       h('section', { class: 'panel-section' },
         h('h2', {}, 'Camera'),
         h('p', { class: 'hint' }, 'Drag the picture to orbit, scroll or pinch to zoom; with the picture ' +
@@ -165,9 +170,16 @@ export class ControlPanel {
     return this.manual;
   }
 
-  // Reflects the server's view of the avatar (another viewer may have changed it).
-  update(info: { manualOverride: boolean; recording: boolean; camera?: Partial<Orbit> }): void {
-    if (!this.replay && info.manualOverride !== this.manual) {
+  // Reflects the server's view of the avatar (another viewer may have changed it). `heldBy` names
+  // another participant whose manual control holds the avatar: the sliders wait until they let go.
+  update(info: { manualOverride: boolean; recording: boolean; camera?: Partial<Orbit>; heldBy?: string | null }): void {
+    const held = info.heldBy ?? null;
+    this.heldNote.textContent = held ? `${held} is controlling this avatar by hand; the sliders ` +
+      'come back when they let go or leave.' : '';
+    for (const input of this.expression.querySelectorAll('input, button')) {
+      (input as HTMLInputElement | HTMLButtonElement).disabled = held !== null;
+    }
+    if (!held && !this.replay && info.manualOverride !== this.manual) {
       this.manual = info.manualOverride;
       this.manualSwitch.checked = this.manual;
     }

@@ -264,8 +264,15 @@ export class RoomView {
     focus.textContent = focused ? 'Back to room' : 'Open';
     focus.setAttribute('aria-label', focused ? 'Back to the room grid' : `Open ${a.displayName || a.avatarId}`);
     if (this.panel && this.panel.avatarId === a.avatarId) {
-      this.panel.update({ manualOverride: a.manualOverride, recording: a.recording, camera: a.camera });
+      this.panel.update(this.panelInfo(a));
     }
+  }
+
+  private panelInfo(a: AvatarInfo) {
+    const holder = a.manualHolder;
+    const other = holder !== undefined && holder.sessionId !== 0n && holder.sessionId !== this.session.welcome?.sessionId;
+    return { manualOverride: a.manualOverride, recording: a.recording, camera: a.camera,
+      heldBy: other ? holder.name || 'another participant' : null };
   }
 
   // Manual control belongs to one participant: say who, so a frozen face has a name on it.
@@ -315,7 +322,7 @@ export class RoomView {
       });
       this.panel.setServerRecordings(this.recordings);
       const a = this.session.room?.avatars.find((x) => x.avatarId === avatarId);
-      if (a) this.panel.update({ manualOverride: a.manualOverride, recording: a.recording, camera: a.camera });
+      if (a) this.panel.update(this.panelInfo(a));
       this.side.replaceChildren(this.panel.el);
     } else if (!focus) {
       this.panel?.dispose();
