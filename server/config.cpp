@@ -406,6 +406,25 @@ Status ApplyOverride(ServerConfig* config, std::string_view assignment) {
   return Ok();
 }
 
+bool OnlyReloadableChanged(ServerConfig a, ServerConfig b) {
+  for (ServerConfig* c : {&a, &b}) {
+    c->token_key_file.clear();
+    c->admin_token_file.clear();
+    c->log_level.clear();
+    for (auto& r : c->rooms) {
+      r.token.clear();
+      r.token_key_file.clear();
+      for (auto& av : r.avatars) av.avatar_dir = av.model = av.mapper = "";
+    }
+    for (auto& l : c->listeners) {
+      l.avatar.clear();
+      l.allowed_senders.clear();
+      l.senders.clear();
+    }
+  }
+  return a == b;
+}
+
 ServerConfig DemoConfig() {
   ServerConfig c;
   RoomConfig room;

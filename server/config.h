@@ -133,6 +133,9 @@ Result<ServerConfig> ParseConfig(std::string_view yaml, const std::string& sourc
 Result<ServerConfig> LoadConfig(const std::string& path);
 // Applies "key=value" overrides (same keys as the file, scalar keys only).
 Status ApplyOverride(ServerConfig* config, std::string_view assignment);
+// Whether `a` and `b` differ only in what SIGHUP applies: avatar files, mappers, tokens, keys,
+// log level and mocap bindings.
+bool OnlyReloadableChanged(ServerConfig a, ServerConfig b);
 // The built-in demo: one room "demo", one avatar "demo", a listener per protocol.
 ServerConfig DemoConfig();
 // The effective configuration as YAML, tokens and key paths redacted.

@@ -293,7 +293,7 @@ class DaemonImpl final : public Daemon,
     }
     ApplySecrets(fresh, std::move(*secrets));
     int rebound = ingest_ ? ApplyBindings(fresh) : 0;
-    if (!SameUnreloadable(applied_, fresh)) {
+    if (!OnlyReloadableChanged(applied_, fresh)) {
       SPLATCAST_LOG_WARN("server", "reload: settings other than avatar files, mappers, tokens, keys and mocap bindings "
                                    "changed; they apply after a restart");
     }
@@ -329,26 +329,6 @@ class DaemonImpl final : public Daemon,
       }
     }
     return changed;
-  }
-
-  // Whether two configurations agree on everything Reload cannot apply.
-  static bool SameUnreloadable(ServerConfig a, ServerConfig b) {
-    for (ServerConfig* c : {&a, &b}) {
-      c->token_key_file.clear();
-      c->admin_token_file.clear();
-      c->log_level.clear();
-      for (auto& r : c->rooms) {
-        r.token.clear();
-        r.token_key_file.clear();
-        for (auto& av : r.avatars) av.avatar_dir = av.model = av.mapper = "";
-      }
-      for (auto& l : c->listeners) {
-        l.avatar.clear();
-        l.allowed_senders.clear();
-        l.senders.clear();
-      }
-    }
-    return a == b;
   }
 
   int port() const override { return server_ ? server_->port() : 0; }
@@ -750,95 +730,17 @@ class DaemonImpl final : public Daemon,
 
  private:
   std::string Metrics() {
-    std::string o;
-    auto tc = server_->Counters();
-    auto one = [&](const char* name, const char* type, const char* help, double v) {
-      WriteHeader(name, type, help, &o);
-      WriteMetric(name, "", v, &o);
-    };
-    one("splatcast_up", "gauge", "1 while the server runs", failed_.load() ? 0 : 1);
-    one("splatcast_clients", "gauge", "open WebSocket connections", double(tc.sessions_open));
-    one("splatcast_clients_total", "counter", "WebSocket connections accepted", double(tc.sessions_total));
-    WriteHeader("splatcast_clients_rejected_total", "counter", "WebSocket connections refused, by reason", &o);
-    WriteMetric("splatcast_clients_rejected_total", "reason=\"full\"", double(tc.sessions_rejected), &o);
-    WriteMetric("splatcast_clients_rejected_total", "reason=\"per_ip\"", double(tc.sessions_rejected_per_ip), &o);
-    WriteMetric("splatcast_clients_rejected_total", "reason=\"origin\"", double(tc.sessions_rejected_origin), &o);
-    const rooms::ModelCounters rc = rooms_->Counters();
-    WriteHeader("splatcast_clients_dropped_total", "counter", "connections dropped by the server", &o);
-    WriteMetric("splatcast_clients_dropped_total", "reason=\"stalled\"", double(tc.sessions_dropped_stalled), &o);
-    WriteMetric("splatcast_clients_dropped_total", "reason=\"control_overflow\"", double(tc.sessions_dropped_control_overflow), &o);
-    WriteMetric("splatcast_clients_dropped_total", "reason=\"oversized_message\"", double(tc.oversized_messages), &o);
-    WriteMetric("splatcast_clients_dropped_total", "reason=\"rate_limit\"", double(rc.closed_rate_limit), &o);
-    WriteMetric("splatcast_clients_dropped_total", "reason=\"join_timeout\"", double(rc.closed_join_timeout), &o);
-    one("splatcast_ws_messages_in_total", "counter", "client messages received", double(tc.messages_in));
-    one("splatcast_ws_bytes_out_total", "counter", "bytes sent to clients", double(tc.bytes_out));
-    one("splatcast_video_frames_sent_total", "counter", "video frames delivered (all clients)", double(tc.video_frames_out));
-    one("splatcast_video_frames_dropped_total", "counter", "video frames skipped for lagging clients", double(tc.video_frames_dropped));
-    one("splatcast_queue_bytes", "gauge", "bytes queued for all clients", double(tc.queued_bytes));
-    one("splatcast_queue_bytes_max", "gauge", "the deepest client queue, bytes", double(tc.max_session_queue_bytes));
-    one("splatcast_http_requests_total", "counter", "HTTP requests", double(tc.http_requests));
-    WriteHeader("splatcast_protocol_errors_total", "counter", "client requests refused, by reason", &o);
-    for (const auto& [reason, n] : rc.refusals) WriteMetric("splatcast_protocol_errors_total", "reason=\"" + EscapeLabel(reason) + "\"", double(n), &o);
-    WriteHeader("splatcast_rate_limited_messages_total", "counter", "client messages dropped by the per-session rate limits", &o);
-    for (int k = 0; k < rooms::kNumMessageKinds; ++k) {
-      WriteMetric("splatcast_rate_limited_messages_total", std::string("kind=\"") + rooms::ToString(rooms::MessageKind(k)) + "\"",
-                  double(rc.rate_limited[k]), &o);
-    }
-    one("splatcast_admin_revoked_total", "counter", "sessions whose admin rights ended with a changed admin token", double(rc.admin_revoked));
-    WriteHeader("splatcast_room_viewers", "gauge", "viewers per room", &o);
-    for (const auto& [rid, n] : rooms_->ViewersPerRoom()) WriteMetric("splatcast_room_viewers", "room=\"" + EscapeLabel(rid) + "\"", double(n), &o);
-    WriteHeader("splatcast_frames_rendered_total", "counter", "frames rendered per avatar", &o);
-    std::string skipped, encoded, keyframes, live, latency, render, encode_h, recording;
+    MetricsSnapshot m;
+    m.up = !failed_.load();
+    m.transport = server_->Counters();
+    m.rooms = rooms_->Counters();
+    m.viewers_per_room = rooms_->ViewersPerRoom();
     for (auto& [id, a] : avatars_) {
-      auto st = a->pipeline->Stats();
-      std::string l = "avatar=\"" + EscapeLabel(id) + "\"";
-      WriteMetric("splatcast_frames_rendered_total", l, double(st.frames_rendered), &o);
-      WriteMetric("splatcast_ticks_unwatched_total", l, double(st.ticks_skipped), &skipped);
-      WriteMetric("splatcast_mocap_live", l, st.mocap_live ? 1 : 0, &live);
-      for (const auto& s : st.streams) {
-        std::string sl = l + ",stream=\"" + std::to_string(s.stream_id) + "\",codec=\"" + encode::ToString(s.codec) + "\"";
-        WriteMetric("splatcast_frames_encoded_total", sl, double(s.frames_encoded), &encoded);
-        WriteMetric("splatcast_keyframes_total", sl, double(s.keyframes), &keyframes);
-      }
-      a->latency.Write("splatcast_mocap_to_send_seconds", "", l, &latency);
-      a->render_time.Write("splatcast_render_seconds", "", l, &render);
-      a->encode_time.Write("splatcast_encode_seconds", "", l, &encode_h);
-      WriteMetric("splatcast_recording_frames", l, double(recordings_->FramesWritten(id)), &recording);
+      m.avatars.push_back({id, a->pipeline->Stats(), &a->latency, &a->render_time, &a->encode_time,
+                           recordings_->FramesWritten(id)});
     }
-    auto section = [&](const char* name, const char* type, const char* help, const std::string& body) {
-      WriteHeader(name, type, help, &o);
-      o += body;
-    };
-    section("splatcast_ticks_unwatched_total", "counter", "frame periods skipped because nobody watched", skipped);
-    section("splatcast_mocap_live", "gauge", "1 while mocap drove the avatar within the last second", live);
-    section("splatcast_frames_encoded_total", "counter", "frames encoded per stream", encoded);
-    section("splatcast_keyframes_total", "counter", "IDR/JPEG keyframes per stream", keyframes);
-    section("splatcast_mocap_to_send_seconds", "histogram", "mocap packet arrival to chunk handed to the transport", latency);
-    section("splatcast_render_seconds", "histogram", "mapper + FLAME + binding + render time per frame", render);
-    section("splatcast_encode_seconds", "histogram", "encode time per frame and stream", encode_h);
-    section("splatcast_recording_frames", "gauge", "frames written to the active recording", recording);
-    if (ingest_) {
-      std::string datagrams, msgs, errors, frames, drops;
-      for (const auto& l : ingest_->Stats()) {
-        std::string lab = "listener=\"" + EscapeLabel(l.name) + "\",protocol=\"" + std::string(osc::ToString(l.protocol)) + "\"";
-        WriteMetric("splatcast_ingest_datagrams_total", lab, double(l.datagrams), &datagrams);
-        for (int k = 0; k < osc::kNumMessageKinds; ++k) {
-          if (l.messages[size_t(k)] == 0) continue;
-          WriteMetric("splatcast_ingest_messages_total", lab + ",kind=\"" + std::string(osc::ToString(osc::MessageKind(k))) + "\"", double(l.messages[size_t(k)]), &msgs);
-        }
-        WriteMetric("splatcast_ingest_errors_total", lab + ",reason=\"parse\"", double(l.parse_errors), &errors);
-        WriteMetric("splatcast_ingest_errors_total", lab + ",reason=\"unknown_sender\"", double(l.unknown_senders), &errors);
-        WriteMetric("splatcast_ingest_errors_total", lab + ",reason=\"rate_limited\"", double(l.rate_limited), &errors);
-        WriteMetric("splatcast_ingest_frames_total", lab, double(l.frames_committed), &frames);
-        WriteMetric("splatcast_ingest_kernel_drops_total", lab, double(l.kernel_drops), &drops);
-      }
-      section("splatcast_ingest_datagrams_total", "counter", "UDP datagrams received", datagrams);
-      section("splatcast_ingest_messages_total", "counter", "mocap messages decoded, by kind", msgs);
-      section("splatcast_ingest_errors_total", "counter", "datagrams rejected, by reason", errors);
-      section("splatcast_ingest_frames_total", "counter", "mocap frames committed", frames);
-      section("splatcast_ingest_kernel_drops_total", "counter", "datagrams the kernel dropped: the socket's receive buffer was full (SO_RXQ_OVFL)", drops);
-    }
-    return o;
+    if (ingest_) m.ingest = ingest_->Stats();
+    return WriteMetrics(m);
   }
 
   ServerConfig config_;

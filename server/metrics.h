@@ -4,8 +4,15 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <splatcast/ingest/ingest.h>
+#include <splatcast/pipeline/avatar_pipeline.h>
+#include <splatcast/rooms/room_model.h>
+#include <splatcast/transport/websocket_server.h>
 
 namespace splatcast::server {
 
@@ -34,5 +41,27 @@ std::vector<double> LatencyBuckets();
 void WriteMetric(const std::string& name, const std::string& labels, double value, std::string* out);
 void WriteHeader(const std::string& name, const std::string& type, const std::string& help, std::string* out);
 std::string EscapeLabel(const std::string& value);
+
+// Everything /metrics reports, read from the modules at one moment.
+struct AvatarMetrics {
+  std::string id;
+  pipeline::PipelineStatsSnapshot pipeline;
+  const Histogram* latency = nullptr;  // mocap receive -> handed to the transport
+  const Histogram* render = nullptr;
+  const Histogram* encode = nullptr;
+  uint64_t recording_frames = 0;
+};
+
+struct MetricsSnapshot {
+  bool up = true;
+  transport::ServerCounters transport;
+  rooms::ModelCounters rooms;
+  std::map<std::string, size_t> viewers_per_room;
+  std::vector<AvatarMetrics> avatars;
+  std::optional<std::vector<ingest::ListenerStats>> ingest;  // nullopt: no listeners
+};
+
+// The Prometheus text of the daemon's own metrics (lifecycle adds the capacity ones).
+std::string WriteMetrics(const MetricsSnapshot& m);
 
 }  // namespace splatcast::server
