@@ -1,9 +1,9 @@
 // <utility> must come before Boost 1.74 Asio with g++ 12 in C++20 (build-notes.md).
 #include <netinet/in.h>
 #include <pthread.h>
-#include <sys/socket.h>
 #include <splatcast/core/log.h>
 #include <splatcast/ingest/ingest.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <boost/asio.hpp>
@@ -478,8 +478,8 @@ struct Ingest::Impl {
     std::vector<Delivery> deliveries;
     for (int call = 0; call < kRecvCallsPerWake; ++call) {
       l.PrepareBatch();
-      const int n = ::recvmmsg(l.socket.native_handle(), l.msgs.data(), kRecvBatch, MSG_DONTWAIT,
-                               nullptr);
+      const int n =
+          ::recvmmsg(l.socket.native_handle(), l.msgs.data(), kRecvBatch, MSG_DONTWAIT, nullptr);
       if (n < 0) {
         const int err = errno;
         if (err == EINTR) continue;

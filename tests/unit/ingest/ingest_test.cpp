@@ -5,14 +5,14 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 #include <splatcast/core/file.h>
 #include <splatcast/dataset/sequence.h>
 #include <splatcast/ingest/ingest.h>
 #include <splatcast/ingest/replay.h>
 #include <splatcast/osc/encode.h>
 #include <splatcast/test/support.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -595,16 +595,19 @@ TEST(IngestFlood, StrangerFloodDoesNotCostAnAllowedSenderItsFrames) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
   // Everything sent is read or dropped by the kernel (and counted) well within the timeout.
-  EXPECT_TRUE(WaitFor([&] {
-    auto s = ingest->Stats()[0];
-    return s.datagrams + s.kernel_drops >= uint64_t(phone_datagrams + flood_sent);
-  }, 5000ms));
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        auto s = ingest->Stats()[0];
+        return s.datagrams + s.kernel_drops >= uint64_t(phone_datagrams + flood_sent);
+      },
+      5000ms));
   const auto s = ingest->Stats()[0];
-  std::printf("stranger: %lld datagrams (%.0f/s); phone: %d datagrams, %d frames sent, %llu "
-              "committed; unknown %llu, rate-limited %llu, kernel drops %llu\n",
-              (long long)flood_sent.load(), double(flood_sent) / seconds, phone_datagrams, kFrames,
-              (unsigned long long)s.frames_committed, (unsigned long long)s.unknown_senders,
-              (unsigned long long)s.rate_limited, (unsigned long long)s.kernel_drops);
+  std::printf(
+      "stranger: %lld datagrams (%.0f/s); phone: %d datagrams, %d frames sent, %llu "
+      "committed; unknown %llu, rate-limited %llu, kernel drops %llu\n",
+      (long long)flood_sent.load(), double(flood_sent) / seconds, phone_datagrams, kFrames,
+      (unsigned long long)s.frames_committed, (unsigned long long)s.unknown_senders,
+      (unsigned long long)s.rate_limited, (unsigned long long)s.kernel_drops);
   EXPECT_GT(double(flood_sent) / seconds, 2.0 * options.max_datagrams_per_listener);
   EXPECT_EQ(s.frames_committed, uint64_t(kFrames)) << "kernel drops: " << s.kernel_drops;
   EXPECT_EQ(s.rate_limited, 0u);  // strangers are refused, never charged
@@ -634,7 +637,8 @@ TEST(IngestFlood, ListenerLimitStillBoundsAnOpenListener) {
     auto s = ingest->Stats()[0];
     return s.datagrams + s.kernel_drops >= uint64_t(sent);
   }));
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto s = ingest->Stats()[0];
   EXPECT_GT(s.rate_limited, 0u);
   EXPECT_LE(double(s.frames_committed), 100 + 1000 * seconds + 1);
@@ -693,8 +697,9 @@ TEST(IngestFlood, KernelDropsAreCountedFromSoRxqOvfl) {
   ASSERT_TRUE(WaitFor([&] {
     auto s = ingest->Stats()[0];
     return s.kernel_drops > 0 && s.datagrams + s.kernel_drops >= sent;
-  })) << "datagrams " << ingest->Stats()[0].datagrams << ", kernel drops "
-      << ingest->Stats()[0].kernel_drops << " of " << sent;
+  })) << "datagrams "
+      << ingest->Stats()[0].datagrams << ", kernel drops " << ingest->Stats()[0].kernel_drops
+      << " of " << sent;
   const auto s = ingest->Stats()[0];
   std::printf("burst of %d into SO_RCVBUF %d: %llu read, %llu dropped by the kernel\n", burst,
               s.receive_buffer_bytes, (unsigned long long)s.datagrams,

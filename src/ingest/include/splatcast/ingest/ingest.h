@@ -78,8 +78,8 @@ struct Options {
   // SO_RCVBUFFORCE is tried (CAP_NET_ADMIN). 4 MiB holds about 20 ms of a 200k datagrams/s flood
   // of small datagrams. 0 = the system default (net.core.rmem_default).
   int receive_buffer_bytes = 4 << 20;
-  int max_senders_per_listener = 64;           // decoder states kept; least recent evicted
-  int stats_log_interval_s = 60;               // one stats line per listener; 0 = never
+  int max_senders_per_listener = 64;  // decoder states kept; least recent evicted
+  int stats_log_interval_s = 60;      // one stats line per listener; 0 = never
 
   // Names the first bad key: "ingest.listeners[1].port: 9000 already used by 'facecap'".
   Status Validate() const;
@@ -95,9 +95,9 @@ struct ListenerStats {
   uint64_t datagrams = 0;        // read from the socket
   uint64_t bytes = 0;
   std::array<uint64_t, osc::kNumMessageKinds> messages{};  // decoded, by osc::MessageKind
-  uint64_t parse_errors = 0;      // datagrams rejected by the decoder (malformed or invalid)
-  uint64_t unknown_senders = 0;   // datagrams from senders neither bound nor allowed: ignored
-  uint64_t rate_limited = 0;      // datagrams dropped by the flood limits
+  uint64_t parse_errors = 0;     // datagrams rejected by the decoder (malformed or invalid)
+  uint64_t unknown_senders = 0;  // datagrams from senders neither bound nor allowed: ignored
+  uint64_t rate_limited = 0;     // datagrams dropped by the flood limits
   // Datagrams the kernel dropped before we read them (receive buffer full), from SO_RXQ_OVFL.
   // The kernel reports the count with the next datagram read, so drops at the very end of a
   // burst show once another datagram arrives.
