@@ -82,6 +82,8 @@ int64_t NowUs() {
 void LwsEmit(int level, const char* line) {
   std::string msg(line);
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == '\r')) msg.pop_back();
+  // lws warns once per upgrade we refuse; RefusalLog reports those as an aggregate instead.
+  if (msg.find("User code denied connection") != std::string::npos) level = LLL_INFO;
   if (level & LLL_ERR) {
     SPLATCAST_LOG_ERROR("lws", "{}", msg);
   } else if (level & LLL_WARN) {
@@ -165,6 +167,8 @@ struct HttpConnection {
 // Pipelined requests held per connection; more close the connection after the ones queued are
 // answered (a pipelining client retries what was not answered, RFC 9112 9.3.2).
 constexpr size_t kMaxQueuedHttpRequests = 32;
+// The largest HTTP/2 DATA frame any peer accepts (the SETTINGS_MAX_FRAME_SIZE default).
+constexpr uint64_t kH2FrameBytes = 16 * 1024;
 // An HTTP answer that makes no progress for this long is dropped.
 constexpr int kHttpStallTimeoutS = 10;
 constexpr size_t kHttpChunkBytes = 64 * 1024;
@@ -498,6 +502,12 @@ class LwsServer final : public WebSocketServer {
       // lws 4.1 asks the protocol the connection is bound to, and the vhost's default protocol
       // (this one) is bound until a mount rebinds it.
       case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE: return self->OnConfirmUpgrade(wsi, static_cast<const char*>(in));
+      case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: return self->OnFilterProtocolConnection(wsi);
+      // A connection starts and ends with no HTTP state, whichever protocol it is bound to then.
+      case LWS_CALLBACK_SERVER_NEW_CLIENT_INSTANTIATED:
+      case LWS_CALLBACK_WSI_DESTROY:
+        self->http_.erase(wsi);
+        return 0;
       default: return 0;
     }
   }
@@ -708,6 +718,7 @@ class LwsServer final : public WebSocketServer {
         return 0;
       // lws rebinds the protocol (HTTP_DROP_PROTOCOL) for every request, pipelined ones
       // included, so only the end of the connection ends its state.
+      case LWS_CALLBACK_SERVER_NEW_CLIENT_INSTANTIATED:
       case LWS_CALLBACK_CLOSED_HTTP:
       case LWS_CALLBACK_WSI_DESTROY:
         self->http_.erase(wsi);
@@ -863,7 +874,19 @@ class LwsServer final : public WebSocketServer {
       }
       t.head.clear();
     } else if (t.remaining > 0) {
-      size_t n = size_t(std::min<uint64_t>(t.remaining, kHttpChunkBytes));
+      uint64_t limit = kHttpChunkBytes;
+      if (h2) {
+        // One DATA frame per write: at most the default SETTINGS_MAX_FRAME_SIZE, and within the
+        // peer's flow-control window (lws asks again once the window opens).
+        limit = kH2FrameBytes;
+        lws_fileofs_t allowance = lws_get_peer_write_allowance(wsi);
+        if (allowance == 0) {
+          lws_callback_on_writable(wsi);
+          return 0;
+        }
+        if (allowance > 0) limit = std::min<uint64_t>(limit, uint64_t(allowance));
+      }
+      size_t n = size_t(std::min<uint64_t>(t.remaining, limit));
       http_scratch_.resize(LWS_PRE + n);
       uint8_t* data = http_scratch_.data() + LWS_PRE;
       if (t.file.fd.valid()) {
@@ -896,10 +919,29 @@ class LwsServer final : public WebSocketServer {
   }
 
   // The WebSocket upgrade, before lws accepts it: Origin and per-IP checks. A refusal is a
-  // complete HTTP answer (403 / 429) and the connection stays usable for HTTP.
+  // complete HTTP answer (403 / 429), after which lws closes the connection.
   int OnConfirmUpgrade(lws* wsi, const char* upgrade) {
     if (!upgrade || strcasecmp(upgrade, "websocket") != 0) return 0;
     if (http_.count(wsi)) return -1;  // an upgrade pipelined behind HTTP answers: hang up
+    switch (CheckUpgrade(wsi)) {
+      case UpgradeCheck::kOk: return 0;
+      case UpgradeCheck::kOrigin: return RefuseUpgrade(wsi, HTTP_STATUS_FORBIDDEN, "origin not allowed\n");
+      case UpgradeCheck::kPerIp: return RefuseUpgrade(wsi, 429, "too many connections from this address\n");
+    }
+    return -1;
+  }
+
+  // WebSocket over HTTP/2 (RFC 8441) does not pass through CONFIRM_UPGRADE in lws 4.1: check
+  // it here, where refusing just ends the stream.
+  int OnFilterProtocolConnection(lws* wsi) {
+    if (!IsH2Stream(wsi)) return 0;  // HTTP/1.1: OnConfirmUpgrade decided already
+    return CheckUpgrade(wsi) == UpgradeCheck::kOk ? 0 : 1;
+  }
+
+  enum class UpgradeCheck { kOk, kOrigin, kPerIp };
+
+  // Counts and logs (aggregated) a refusal.
+  UpgradeCheck CheckUpgrade(lws* wsi) {
     if (!options_.allowed_origins.empty()) {
       std::optional<std::string> origin = CopyHeader(wsi, WSI_TOKEN_ORIGIN);
       if (origin && std::find(options_.allowed_origins.begin(), options_.allowed_origins.end(), *origin) ==
@@ -909,18 +951,19 @@ class LwsServer final : public WebSocketServer {
           ++counters_.sessions_rejected_origin;
         }
         refusals_.Note(RefusalLog::kOrigin, PeerIp(wsi), *origin, NowUs());
-        return RefuseUpgrade(wsi, HTTP_STATUS_FORBIDDEN, "origin not allowed\n");
+        return UpgradeCheck::kOrigin;
       }
     }
-    if (OverPerIpCap(PeerIp(wsi))) {
+    std::string ip = PeerIp(wsi);
+    if (OverPerIpCap(ip)) {
       {
         std::lock_guard lock(mutex_);
         ++counters_.sessions_rejected_per_ip;
       }
-      refusals_.Note(RefusalLog::kPerIp, PeerIp(wsi), "", NowUs());
-      return RefuseUpgrade(wsi, 429, "too many connections from this address\n");
+      refusals_.Note(RefusalLog::kPerIp, ip, "", NowUs());
+      return UpgradeCheck::kPerIp;
     }
-    return 0;
+    return UpgradeCheck::kOk;
   }
 
   bool OverPerIpCap(const std::string& ip) const {

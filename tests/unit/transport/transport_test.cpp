@@ -461,6 +461,7 @@ TEST_F(TransportTest, TraversalIsRefusedAndNothingOutsideIsServed) {
                            "/sub/../../outside/secret.txt", "/%2e%2e%2f%2e%2e%2fetc/passwd", "/../etc/passwd"}) {
     auto t0 = Clock::now();
     Reply r = Fetch(path);
+    std::printf("[ status   ] GET %s -> %d\n", path, r.status);
     EXPECT_TRUE(r.status == 400 || r.status == 403 || r.status == 404) << path << " -> " << r.status;
     EXPECT_EQ(r.body.find("top secret"), std::string::npos) << path;
     EXPECT_EQ(r.body.find("root:"), std::string::npos) << path;
@@ -471,10 +472,11 @@ TEST_F(TransportTest, TraversalIsRefusedAndNothingOutsideIsServed) {
 TEST_F(TransportTest, MalformedPathsAre400Fast) {
   Start();
   for (const char* path : {"/a\\b.js", "/..\\..\\outside\\secret.txt", "/%5c..%5coutside", "/a%01b",
-                           "/a%7fb"}) {
+                           "/a%7fb", "index.html", "*", "http://127.0.0.1/index.html"}) {
     auto t0 = Clock::now();
     Reply r = Fetch(path);
     double ms = MsSince(t0);
+    std::printf("[ status   ] GET %s -> %d in %.2f ms\n", path, r.status, ms);
     // lws itself refuses some control bytes (403) before we see them.
     EXPECT_TRUE(r.status == 400 || r.status == 403) << path << " -> " << r.status;
     EXPECT_EQ(r.body.find("top secret"), std::string::npos) << path;
@@ -482,6 +484,19 @@ TEST_F(TransportTest, MalformedPathsAre400Fast) {
   }
   // The backslash case reaches our check (lws leaves it alone): exactly 400.
   EXPECT_EQ(Fetch("/a\\b.js").status, 400);
+  // A NUL (%00) fails lws' own URI decoder, which drops the connection without an answer: at
+  // once, and nothing served.
+  Conn nul(port());
+  auto t0 = Clock::now();
+  ASSERT_TRUE(nul.Send(Get("/a%00b")));
+  std::string err;
+  auto r = nul.Read(true, &err);
+  if (r) {
+    EXPECT_TRUE(r->status == 400 || r->status == 403) << r->status;
+  } else {
+    EXPECT_TRUE(nul.ClosedByPeer(500)) << err;
+  }
+  EXPECT_LT(MsSince(t0), double(kFast.count()));
 }
 
 TEST_F(TransportTest, SymlinksOutOfTheRootAreRefused) {
@@ -635,6 +650,50 @@ TEST_F(TransportTest, CountersCountRequestsAndErrors) {
   ServerCounters c = server_->Counters();
   EXPECT_EQ(c.http_requests, 3u);
   EXPECT_EQ(c.http_errors, 2u);
+}
+
+// Over TLS, Chromium speaks HTTP/2 (ALPN): every request is its own lws stream. curl checks h2
+// and HTTP/1.1-over-TLS keep-alive with several URLs on one connection.
+TEST_F(TransportTest, OverTlsBothHttp2AndHttp11AnswerEveryRequestInFull) {
+  if (test::RunCommand("command -v openssl > /dev/null && command -v curl > /dev/null") != 0) {
+    GTEST_SKIP() << "needs openssl and curl";
+  }
+  if (test::RunCommandOutput("curl -V").find("HTTP2") == std::string::npos) GTEST_SKIP() << "curl without HTTP/2";
+  const std::string big = BigContent(3 * 1024 * 1024 + 7);
+  WriteFile(www_ / "big.bin", big);
+  fs::path key = dir_ / "key.pem", cert = dir_ / "cert.pem";
+  ASSERT_EQ(test::RunCommand("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " +
+                             key.string() + " -out " + cert.string() + " > /dev/null 2>&1"),
+            0);
+  options_.tls_cert_path = cert.string();
+  options_.tls_key_path = key.string();
+  Start();
+  std::string base = "https://127.0.0.1:" + std::to_string(port());
+  std::string urls;
+  for (const char* path : {"/index.html", "/big.bin", "/healthz", "/missing.js", "/app.js", "/app.js"}) {
+    urls += " -o /dev/null " + base + path;
+  }
+  for (const char* mode : {"--http2", "--http1.1"}) {
+    int status = -1;
+    std::string out = test::RunCommandOutput(
+        std::string("curl -sk --max-time 20 ") + mode +
+            " -w '%{http_version} %{http_code} %{size_download} %{num_connects}\\n'" + urls,
+        &status);
+    EXPECT_EQ(status, 0) << mode << "\n" << out;
+    std::istringstream lines(out);
+    std::vector<std::string> got;
+    for (std::string line; std::getline(lines, line);) got.push_back(line);
+    std::string v = std::string(mode) == "--http2" ? "2" : "1.1";
+    const std::vector<std::string> want = {
+        v + " 200 " + std::to_string(files_["index.html"].size()) + " 1",
+        v + " 200 " + std::to_string(big.size()) + " 0",
+        v + " 200 3 0",
+        v + " 404 10 0",
+        v + " 200 " + std::to_string(files_["app.js"].size()) + " 0",
+        v + " 200 " + std::to_string(files_["app.js"].size()) + " 0",
+    };
+    EXPECT_EQ(got, want) << mode << " (version, status, bytes, new connections per URL)";
+  }
 }
 
 // --- WebSocket admission ---
