@@ -28,7 +28,8 @@ void UniqueFd::Reset() {
 }
 
 std::optional<std::string> SanitizeRequestPath(std::string_view path) {
-  if (path.empty() || path.front() != '/' || path.size() > kMaxRequestPathBytes) return std::nullopt;
+  if (path.empty() || path.front() != '/' || path.size() > kMaxRequestPathBytes)
+    return std::nullopt;
   for (char c : path) {
     auto u = static_cast<unsigned char>(c);
     if (u < 0x20 || u == 0x7f || c == '\\') return std::nullopt;

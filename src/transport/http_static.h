@@ -6,13 +6,13 @@
 // the root. Neither throws.
 #pragma once
 
+#include <splatcast/core/result.h>
+
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
-
-#include <splatcast/core/result.h>
 
 namespace splatcast::transport {
 

@@ -5,16 +5,17 @@
 // Tolerances: "fast" answers must arrive within 500 ms (lws' own timeouts, which the old static
 // mount hit, are 5-10 s); every read has a 5 s deadline so a hung server fails, not hangs.
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
+#include <splatcast/test/support.h>
+#include <splatcast/transport/websocket_server.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
-#include <spdlog/sinks/ostream_sink.h>
-#include <spdlog/spdlog.h>
 
 #include <atomic>
 #include <chrono>
@@ -29,9 +30,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <splatcast/test/support.h>
-#include <splatcast/transport/websocket_server.h>
 
 #include "http_static.h"
 
@@ -104,7 +102,9 @@ class Conn {
   // when body is false). Bytes after it stay buffered for the next call (pipelining).
   std::optional<Reply> Read(bool body = true, std::string* error = nullptr) {
     auto fail = [&](const std::string& why) -> std::optional<Reply> {
-      if (error) *error = why + " (have " + std::to_string(in_.size()) + " bytes: '" + in_.substr(0, 200) + "')";
+      if (error)
+        *error =
+            why + " (have " + std::to_string(in_.size()) + " bytes: '" + in_.substr(0, 200) + "')";
       return std::nullopt;
     };
     auto deadline = Clock::now() + std::chrono::milliseconds(kReadTimeoutMs);
@@ -116,7 +116,8 @@ class Conn {
     std::istringstream head(in_.substr(0, head_end));
     std::string line;
     std::getline(head, line);
-    if (line.rfind("HTTP/1.1 ", 0) != 0 && line.rfind("HTTP/1.0 ", 0) != 0) return fail("bad status line");
+    if (line.rfind("HTTP/1.1 ", 0) != 0 && line.rfind("HTTP/1.0 ", 0) != 0)
+      return fail("bad status line");
     r.status = std::atoi(line.c_str() + 9);
     while (std::getline(head, line)) {
       if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -166,7 +167,8 @@ class Conn {
 
  private:
   bool Fill(Clock::time_point deadline) {
-    int left = int(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+    int left =
+        int(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
     if (left <= 0 || eof_) return false;
     pollfd p{fd_, POLLIN, 0};
     if (::poll(&p, 1, left) <= 0) return false;
@@ -210,7 +212,8 @@ class FakeHandler : public Handler {
   std::optional<HttpResponse> OnHttpGet(const std::string& path) override {
     if (path == "/healthz") return HttpResponse{200, "text/plain; charset=utf-8", "ok\n"};
     if (path == "/metrics") {
-      return HttpResponse{200, "text/plain; version=0.0.4", "# TYPE splatcast_up gauge\nsplatcast_up 1\n"};
+      return HttpResponse{200, "text/plain; version=0.0.4",
+                          "# TYPE splatcast_up gauge\nsplatcast_up 1\n"};
     }
     if (path == "/readyz") return HttpResponse{503, "text/plain; charset=utf-8", "draining\n"};
     return std::nullopt;
@@ -237,7 +240,8 @@ class TransportTest : public ::testing::Test {
     dir_ = test::ScratchDir();
     www_ = dir_ / "www";
     files_ = {
-        {"index.html", "<!doctype html><title>splatcast test</title><script src=\"app.js\"></script>\n"},
+        {"index.html",
+         "<!doctype html><title>splatcast test</title><script src=\"app.js\"></script>\n"},
         {"app.js", "console.log('app');\n"},
         {"mod.mjs", "export const x = 1;\n"},
         {"style.css", "body { margin: 0 }\n"},
@@ -328,7 +332,9 @@ TEST_F(TransportTest, ThreeGetsOnOneKeepAliveConnectionIncludingTheRoot) {
   Conn c(port());
   ASSERT_TRUE(c.ok());
   const std::vector<std::pair<std::string, std::string>> requests = {
-      {"/", files_["index.html"]}, {"/style.css", files_["style.css"]}, {"/", files_["index.html"]}};
+      {"/", files_["index.html"]},
+      {"/style.css", files_["style.css"]},
+      {"/", files_["index.html"]}};
   for (const auto& [path, expected] : requests) {
     ASSERT_TRUE(c.Send(Get(path)));
     std::string err;
@@ -407,11 +413,14 @@ TEST_F(TransportTest, ARequestSentWhileALargeBodyIsStillStreamingIsAnsweredAfter
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   getrusage(RUSAGE_SELF, &after);
   auto cpu_ms = [](const rusage& r) {
-    return (r.ru_utime.tv_sec + r.ru_stime.tv_sec) * 1e3 + (r.ru_utime.tv_usec + r.ru_stime.tv_usec) / 1e3;
+    return (r.ru_utime.tv_sec + r.ru_stime.tv_sec) * 1e3 +
+           (r.ru_utime.tv_usec + r.ru_stime.tv_usec) / 1e3;
   };
   double spent = cpu_ms(after) - cpu_ms(before);
-  std::printf("[ timing   ] server CPU while a client with a pipelined request does not read: %.1f ms in 500 ms\n",
-              spent);
+  std::printf(
+      "[ timing   ] server CPU while a client with a pipelined request does not read: %.1f ms in "
+      "500 ms\n",
+      spent);
   EXPECT_LT(spent, 250.0) << "the service loop spins";
   auto body = c.ReadExactly(big.size(), 10000);
   ASSERT_TRUE(body) << "the 4 MiB body did not arrive";
@@ -457,12 +466,14 @@ TEST_F(TransportTest, TraversalIsRefusedAndNothingOutsideIsServed) {
   Start();
   // lws collapses "/../" (also when %-encoded) before the path reaches us, so on the wire a
   // traversal ends up inside the root: whatever the status, it must never be the file outside.
-  for (const char* path : {"/../outside/secret.txt", "/%2e%2e/outside/secret.txt", "/..%2foutside/secret.txt",
-                           "/sub/../../outside/secret.txt", "/%2e%2e%2f%2e%2e%2fetc/passwd", "/../etc/passwd"}) {
+  for (const char* path :
+       {"/../outside/secret.txt", "/%2e%2e/outside/secret.txt", "/..%2foutside/secret.txt",
+        "/sub/../../outside/secret.txt", "/%2e%2e%2f%2e%2e%2fetc/passwd", "/../etc/passwd"}) {
     auto t0 = Clock::now();
     Reply r = Fetch(path);
     std::printf("[ status   ] GET %s -> %d\n", path, r.status);
-    EXPECT_TRUE(r.status == 400 || r.status == 403 || r.status == 404) << path << " -> " << r.status;
+    EXPECT_TRUE(r.status == 400 || r.status == 403 || r.status == 404)
+        << path << " -> " << r.status;
     EXPECT_EQ(r.body.find("top secret"), std::string::npos) << path;
     EXPECT_EQ(r.body.find("root:"), std::string::npos) << path;
     EXPECT_LT(MsSince(t0), double(kFast.count())) << path;
@@ -658,19 +669,22 @@ TEST_F(TransportTest, OverTlsBothHttp2AndHttp11AnswerEveryRequestInFull) {
   if (test::RunCommand("command -v openssl > /dev/null && command -v curl > /dev/null") != 0) {
     GTEST_SKIP() << "needs openssl and curl";
   }
-  if (test::RunCommandOutput("curl -V").find("HTTP2") == std::string::npos) GTEST_SKIP() << "curl without HTTP/2";
+  if (test::RunCommandOutput("curl -V").find("HTTP2") == std::string::npos)
+    GTEST_SKIP() << "curl without HTTP/2";
   const std::string big = BigContent(3 * 1024 * 1024 + 7);
   WriteFile(www_ / "big.bin", big);
   fs::path key = dir_ / "key.pem", cert = dir_ / "cert.pem";
-  ASSERT_EQ(test::RunCommand("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " +
-                             key.string() + " -out " + cert.string() + " > /dev/null 2>&1"),
+  ASSERT_EQ(test::RunCommand(
+                "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " +
+                key.string() + " -out " + cert.string() + " > /dev/null 2>&1"),
             0);
   options_.tls_cert_path = cert.string();
   options_.tls_key_path = key.string();
   Start();
   std::string base = "https://127.0.0.1:" + std::to_string(port());
   std::string urls;
-  for (const char* path : {"/index.html", "/big.bin", "/healthz", "/missing.js", "/app.js", "/app.js"}) {
+  for (const char* path :
+       {"/index.html", "/big.bin", "/healthz", "/missing.js", "/app.js", "/app.js"}) {
     urls += " -o /dev/null " + base + path;
   }
   for (const char* mode : {"--http2", "--http1.1"}) {
@@ -820,7 +834,7 @@ TEST_F(TransportTest, RefusalsAreLoggedAsAnAggregateNotOneLinePerConnection) {
 
 // --- options ---
 
-TEST(ServerOptionsTest, ValidateChecksTheNewFields) {
+TEST(TransportServerOptionsTest, ValidateChecksTheNewFields) {
   ServerOptions o;
   EXPECT_EQ(o.max_sessions_per_ip, 200);
   EXPECT_TRUE(o.allowed_origins.empty());
@@ -829,12 +843,13 @@ TEST(ServerOptionsTest, ValidateChecksTheNewFields) {
   EXPECT_FALSE(o.Validate());
   o.max_sessions_per_ip = 0;
   EXPECT_TRUE(o.Validate());
-  for (const char* good : {"https://meet.example.com", "http://localhost:5173", "http://127.0.0.1:8080"}) {
+  for (const char* good :
+       {"https://meet.example.com", "http://localhost:5173", "http://127.0.0.1:8080"}) {
     o.allowed_origins = {good};
     EXPECT_TRUE(o.Validate()) << good;
   }
-  for (const char* bad : {"", "meet.example.com", "https://", "https://meet.example.com/", "ftp://x",
-                          "https://a b", "https://x/path", "*"}) {
+  for (const char* bad : {"", "meet.example.com", "https://", "https://meet.example.com/",
+                          "ftp://x", "https://a b", "https://x/path", "*"}) {
     o.allowed_origins = {bad};
     EXPECT_FALSE(o.Validate()) << bad;
   }
@@ -842,7 +857,7 @@ TEST(ServerOptionsTest, ValidateChecksTheNewFields) {
 
 // --- the path and file checks themselves (what lws does not already collapse) ---
 
-TEST(SanitizeRequestPathTest, AcceptsPlainPaths) {
+TEST(TransportSanitizeRequestPathTest, AcceptsPlainPaths) {
   EXPECT_EQ(SanitizeRequestPath("/"), "");
   EXPECT_EQ(SanitizeRequestPath("/index.html"), "index.html");
   EXPECT_EQ(SanitizeRequestPath("/assets/app.js"), "assets/app.js");
@@ -851,18 +866,20 @@ TEST(SanitizeRequestPathTest, AcceptsPlainPaths) {
   EXPECT_EQ(SanitizeRequestPath("/a..b/c...d"), "a..b/c...d");  // dots inside a name are fine
 }
 
-TEST(SanitizeRequestPathTest, RefusesTraversalAndOddBytes) {
-  for (std::string_view bad : {"", "index.html", "../etc/passwd", "/../etc/passwd", "/a/../../b", "/a/..",
-                               "/./a", "/a/./b", "/a\\b", "/..\\x", "http://host/a"}) {
+TEST(TransportSanitizeRequestPathTest, RefusesTraversalAndOddBytes) {
+  for (std::string_view bad : {"", "index.html", "../etc/passwd", "/../etc/passwd", "/a/../../b",
+                               "/a/..", "/./a", "/a/./b", "/a\\b", "/..\\x", "http://host/a"}) {
     EXPECT_FALSE(SanitizeRequestPath(bad)) << bad;
   }
   EXPECT_FALSE(SanitizeRequestPath(std::string_view("/a\0b", 4)));
-  EXPECT_FALSE(SanitizeRequestPath("/a\x01" "b"));
+  EXPECT_FALSE(
+      SanitizeRequestPath("/a\x01"
+                          "b"));
   EXPECT_FALSE(SanitizeRequestPath("/a\x7f"));
   EXPECT_FALSE(SanitizeRequestPath("/" + std::string(kMaxRequestPathBytes, 'a')));
 }
 
-TEST(ContentTypeForTest, KnownAndUnknownExtensions) {
+TEST(TransportContentTypeForTest, KnownAndUnknownExtensions) {
   EXPECT_EQ(ContentTypeFor("index.HTML"), "text/html; charset=utf-8");
   EXPECT_EQ(ContentTypeFor("a/b/worker-x1.js"), "text/javascript; charset=utf-8");
   EXPECT_EQ(ContentTypeFor("x.wasm"), "application/wasm");
@@ -871,7 +888,7 @@ TEST(ContentTypeForTest, KnownAndUnknownExtensions) {
   EXPECT_EQ(ContentTypeFor("trailingdot."), "application/octet-stream");
 }
 
-TEST(StaticRootTest, ContainsIsPerPathComponent) {
+TEST(TransportStaticRootTest, ContainsIsPerPathComponent) {
   fs::path dir = test::ScratchDir();
   fs::create_directories(dir / "www");
   auto root = StaticRoot::Open((dir / "www").string());
