@@ -3,7 +3,7 @@
 import type { StatsSnapshot } from '../stats/stats';
 import type { FromWorker, ToWorker } from './messages';
 import type { PipelineCounters } from './pipeline';
-import DecoderWorker from './decoder.worker.ts?worker&inline';
+import DecoderWorker from './decoder.worker.ts?worker';
 
 export interface StreamReport {
   snapshot: StatsSnapshot;
