@@ -58,10 +58,12 @@ class Handler {
   virtual std::optional<HttpResponse> OnHttpGet(const std::string& path) = 0;
 };
 
-// HTTP: GET and HEAD only (others get 405), on keep-alive and pipelined connections. Files come
-// from static_dir, streamed in pieces; "/" and directories serve their index.html; a malformed
-// path (no leading '/', a "." or ".." segment, NUL, control bytes, backslash) gets 400, a
-// missing or hidden file 404, a symlink out of static_dir 403.
+// HTTP: GET and HEAD only (anything else: 405, then the connection closes), correct on
+// keep-alive and pipelined connections and over HTTP/2. Files come from static_dir, streamed in
+// pieces; "/" and directories serve their index.html. A path with a backslash, a control byte
+// or a "." / ".." segment gets 400 (lws itself folds "/../" into the root before we see it,
+// answers 403 to a path not starting with '/' and drops a connection whose path holds %00); a
+// missing or hidden (dot) file gets 404, a symlink out of static_dir 403.
 struct ServerOptions {
   std::string bind_address = "0.0.0.0";  // an IP address or interface name
   int port = 8080;                        // 0 = any free port (see WebSocketServer::port())
