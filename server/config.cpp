@@ -292,8 +292,9 @@ Status ServerConfig::Validate() const {
   if (max_connections_per_ip < 0) return bad("server.max_connections_per_ip", "below 0");
   if (room_state_interval_ms < 0 || room_state_interval_ms > 10000) return bad("server.room_state_interval_ms", "outside 0..10000");
   for (const auto& o : allowed_origins) {
-    if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) {
-      return bad("server.allowed_origins", "'" + o + "' is not an origin like https://host[:port]");
+    const size_t scheme = o.rfind("https://", 0) == 0 ? 8 : o.rfind("http://", 0) == 0 ? 7 : 0;
+    if (!scheme || o.size() == scheme || o.find('/', scheme) != std::string::npos) {
+      return bad("server.allowed_origins", "'" + o + "' is not an origin like https://host[:port] (no path, no trailing /)");
     }
   }
   for (auto [name, rate, burst] : {std::tuple{"messages", rate_messages_per_s, rate_messages_burst},

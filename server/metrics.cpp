@@ -100,6 +100,7 @@ std::string WriteMetrics(const MetricsSnapshot& m) {
   one("splatcast_queue_bytes", "gauge", "bytes queued for all clients", double(tc.queued_bytes));
   one("splatcast_queue_bytes_max", "gauge", "the deepest client queue, bytes", double(tc.max_session_queue_bytes));
   one("splatcast_http_requests_total", "counter", "HTTP requests", double(tc.http_requests));
+  one("splatcast_http_errors_total", "counter", "HTTP requests answered with a 4xx status", double(tc.http_errors));
   WriteHeader("splatcast_protocol_errors_total", "counter", "client requests refused, by reason", &o);
   for (const auto& [reason, n] : rc.refusals) WriteMetric("splatcast_protocol_errors_total", "reason=\"" + EscapeLabel(reason) + "\"", double(n), &o);
   WriteHeader("splatcast_rate_limited_messages_total", "counter", "client messages dropped by the per-session rate limits", &o);
