@@ -546,7 +546,7 @@ class DaemonImpl final : public Daemon,
     for (const auto& [name, value] : b.weights().weights()) {
       auto idx = arkit::IndexOf(name);
       if (!idx) return refuse("unknown blendshape '" + core::SafeText(name, 64) + "'");
-      if (!std::isfinite(value)) return refuse("'" + name + "' is not a finite number");
+      if (!std::isfinite(value)) return refuse("'" + core::SafeText(name, 64) + "' is not a finite number");
       f.weights[*idx] = std::clamp(value, 0.f, 1.f);
     }
     if (b.weights().head_rotation_size() > 0) {

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include <splatcast/core/log.h>
+#include <splatcast/core/text.h>
 
 namespace splatcast::server {
 namespace fs = std::filesystem;
@@ -222,8 +223,8 @@ std::vector<std::string> Recordings::Housekeeping(int64_t now_us) {
   for (auto& [id, a] : avatars_) {
     Stopped s = StopRecording(id);
     if (s.path.empty()) continue;
-    SPLATCAST_LOG_ERROR("server", "recording of '{}' stopped at recording.max_mb ({} MB): {} frames kept in {}", id,
-                        options_.max_bytes / 1'000'000, s.frames, s.path);
+    SPLATCAST_LOG_ERROR("server", "recording of '{}' stopped at recording.max_mb ({:g} MB): {} frames kept in {}", id,
+                        double(options_.max_bytes) / 1e6, s.frames, s.path);
     stopped.push_back(id);
   }
   return stopped;
@@ -244,11 +245,11 @@ Status Recordings::StartReplay(const std::string& id, const std::string& name, b
   fs::path path = options_.dir / file;
   std::error_code ec;
   auto size = fs::file_size(path, ec);
-  if (ec) return Unexpected(ErrorCode::kNotFound, "no recording '" + name + "' (" + ec.message() + ")");
+  if (ec) return Unexpected(ErrorCode::kNotFound, "no recording '" + core::SafeText(name, 64) + "' (" + ec.message() + ")");
   if (int64_t(size) > options_.max_replay_bytes) {
     return Unexpected(ErrorCode::kInvalidArgument,
-                      fmt::format("'{}' is {:.1f} MB, more than recording.max_replay_mb ({} MB)", name, double(size) / 1e6,
-                                  options_.max_replay_bytes / 1'000'000));
+                      fmt::format("'{}' is {:.1f} MB, more than recording.max_replay_mb ({:g} MB)", core::SafeText(name, 64), double(size) / 1e6,
+                                  double(options_.max_replay_bytes) / 1e6));
   }
   {
     std::lock_guard lock(a->mutex);
