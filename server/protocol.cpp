@@ -5,12 +5,17 @@ namespace splatcast::server {
 rooms::MessageKind KindOf(const v1::ClientMessage& m) {
   using K = rooms::MessageKind;
   switch (m.body_case()) {
-    case v1::ClientMessage::kSetBlendshapes: return K::kManual;
-    case v1::ClientMessage::kRequestKeyframe: return K::kKeyframe;
-    case v1::ClientMessage::kPing: return K::kPing;
+    case v1::ClientMessage::kSetBlendshapes:
+      return K::kManual;
+    case v1::ClientMessage::kRequestKeyframe:
+      return K::kKeyframe;
+    case v1::ClientMessage::kPing:
+      return K::kPing;
     case v1::ClientMessage::kAck:
-    case v1::ClientMessage::BODY_NOT_SET: return K::kOther;
-    default: return K::kState;  // join, leave, subscribe, camera, recording, replay, binding
+    case v1::ClientMessage::BODY_NOT_SET:
+      return K::kOther;
+    default:
+      return K::kState;  // join, leave, subscribe, camera, recording, replay, binding
   }
 }
 
@@ -25,36 +30,54 @@ rooms::JoinRequest FromProto(const v1::JoinRoom& j) {
   return r;
 }
 
-rooms::Camera FromProto(const v1::OrbitCamera& c) { return {c.yaw_deg(), c.pitch_deg(), c.distance(), c.fov_deg()}; }
+rooms::Camera FromProto(const v1::OrbitCamera& c) {
+  return {c.yaw_deg(), c.pitch_deg(), c.distance(), c.fov_deg()};
+}
 
 v1::Error::Code ToProto(rooms::Refusal code) {
   using R = rooms::Refusal;
   switch (code) {
-    case R::kBadMessage: return v1::Error::CODE_BAD_MESSAGE;
-    case R::kUnknownRoom: return v1::Error::CODE_UNKNOWN_ROOM;
-    case R::kPermissionDenied: return v1::Error::CODE_PERMISSION_DENIED;
-    case R::kNotInRoom: return v1::Error::CODE_NOT_IN_ROOM;
-    case R::kUnknownStream: return v1::Error::CODE_UNKNOWN_STREAM;
-    case R::kUnknownAvatar: return v1::Error::CODE_UNKNOWN_AVATAR;
-    case R::kInvalidArgument: return v1::Error::CODE_INVALID_ARGUMENT;
-    case R::kUnavailable: return v1::Error::CODE_UNAVAILABLE;
-    case R::kRateLimited: return v1::Error::CODE_RATE_LIMITED;
+    case R::kBadMessage:
+      return v1::Error::CODE_BAD_MESSAGE;
+    case R::kUnknownRoom:
+      return v1::Error::CODE_UNKNOWN_ROOM;
+    case R::kPermissionDenied:
+      return v1::Error::CODE_PERMISSION_DENIED;
+    case R::kNotInRoom:
+      return v1::Error::CODE_NOT_IN_ROOM;
+    case R::kUnknownStream:
+      return v1::Error::CODE_UNKNOWN_STREAM;
+    case R::kUnknownAvatar:
+      return v1::Error::CODE_UNKNOWN_AVATAR;
+    case R::kInvalidArgument:
+      return v1::Error::CODE_INVALID_ARGUMENT;
+    case R::kUnavailable:
+      return v1::Error::CODE_UNAVAILABLE;
+    case R::kRateLimited:
+      return v1::Error::CODE_RATE_LIMITED;
   }
   return v1::Error::CODE_UNSPECIFIED;
 }
 
-v1::Codec ToProto(rooms::Codec codec) { return codec == rooms::Codec::kJpeg ? v1::CODEC_JPEG : v1::CODEC_H264; }
+v1::Codec ToProto(rooms::Codec codec) {
+  return codec == rooms::Codec::kJpeg ? v1::CODEC_JPEG : v1::CODEC_H264;
+}
 
 namespace {
 
 v1::RoomState::Event ToProto(rooms::RoomEvent e) {
   using E = rooms::RoomEvent;
   switch (e) {
-    case E::kSnapshot: return v1::RoomState::EVENT_SNAPSHOT;
-    case E::kViewerJoined: return v1::RoomState::EVENT_VIEWER_JOINED;
-    case E::kViewerLeft: return v1::RoomState::EVENT_VIEWER_LEFT;
-    case E::kAvatarChanged: return v1::RoomState::EVENT_AVATAR_CHANGED;
-    case E::kChanged: return v1::RoomState::EVENT_CHANGED;
+    case E::kSnapshot:
+      return v1::RoomState::EVENT_SNAPSHOT;
+    case E::kViewerJoined:
+      return v1::RoomState::EVENT_VIEWER_JOINED;
+    case E::kViewerLeft:
+      return v1::RoomState::EVENT_VIEWER_LEFT;
+    case E::kAvatarChanged:
+      return v1::RoomState::EVENT_AVATAR_CHANGED;
+    case E::kChanged:
+      return v1::RoomState::EVENT_CHANGED;
   }
   return v1::RoomState::EVENT_UNSPECIFIED;
 }
@@ -106,7 +129,8 @@ transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_i
   return out;
 }
 
-v1::ServerMessage ErrorMessage(uint32_t request_id, v1::Error::Code code, const std::string& message) {
+v1::ServerMessage ErrorMessage(uint32_t request_id, v1::Error::Code code,
+                               const std::string& message) {
   v1::ServerMessage m;
   m.set_request_id(request_id);
   m.mutable_error()->set_code(code);

@@ -22,7 +22,9 @@ v1::Codec ToProto(rooms::Codec codec);
 v1::RoomState ToProto(const rooms::RoomSnapshot& s, int width, int height, int fps);
 
 // Serialised once, shared by every recipient.
-transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_id = 0, bool keyframe = false);
-v1::ServerMessage ErrorMessage(uint32_t request_id, v1::Error::Code code, const std::string& message);
+transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_id = 0,
+                                   bool keyframe = false);
+v1::ServerMessage ErrorMessage(uint32_t request_id, v1::Error::Code code,
+                               const std::string& message);
 
 }  // namespace splatcast::server

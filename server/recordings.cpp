@@ -1,20 +1,20 @@
 #include "recordings.h"
 
+#include <fmt/format.h>
+#include <splatcast/core/log.h>
+#include <splatcast/core/text.h>
+
 #include <algorithm>
 #include <chrono>
 #include <ctime>
-
-#include <fmt/format.h>
-
-#include <splatcast/core/log.h>
-#include <splatcast/core/text.h>
 
 namespace splatcast::server {
 namespace fs = std::filesystem;
 
 namespace {
 int64_t NowUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 }  // namespace
@@ -94,7 +94,8 @@ Status Recordings::StartIdle(const std::string& id, const std::string& spec) {
   return Ok();
 }
 
-void Recordings::OnPhoneFrame(const std::string& id, const arkit::BlendshapeFrame& frame, int64_t now_us) {
+void Recordings::OnPhoneFrame(const std::string& id, const arkit::BlendshapeFrame& frame,
+                              int64_t now_us) {
   Avatar* a = Find(id);
   if (!a) return;
   a->last_phone_us.store(now_us);
@@ -119,21 +120,25 @@ std::string Recordings::QuotaRefusal() {
   for (fs::directory_iterator it(options_.dir, ec), end; !ec && it != end; it.increment(ec)) {
     if (!it->is_regular_file(ec)) continue;
     ++files;
-    if (std::find(active.begin(), active.end(), it->path()) == active.end()) other += int64_t(it->file_size(ec));
+    if (std::find(active.begin(), active.end(), it->path()) == active.end())
+      other += int64_t(it->file_size(ec));
   }
   if (ec) return "cannot list " + options_.dir.string() + ": " + ec.message();
   other_bytes_.store(other);
   if (files >= options_.max_files) {
-    return "recording.max_files reached (" + std::to_string(files) + " files in " + options_.dir.string() + ")";
+    return "recording.max_files reached (" + std::to_string(files) + " files in " +
+           options_.dir.string() + ")";
   }
   if (other >= options_.max_bytes) {
-    return fmt::format("recording.max_mb reached ({:.1f} MB in {})", double(other) / 1e6, options_.dir.string());
+    return fmt::format("recording.max_mb reached ({:.1f} MB in {})", double(other) / 1e6,
+                       options_.dir.string());
   }
   return "";
 }
 
 Result<std::string> Recordings::StartRecording(const std::string& id) {
-  if (!options_.enabled) return Unexpected(ErrorCode::kUnavailable, "recording is disabled (recording.enabled)");
+  if (!options_.enabled)
+    return Unexpected(ErrorCode::kUnavailable, "recording is disabled (recording.enabled)");
   if (refuse_new_.load()) return Unexpected(ErrorCode::kUnavailable, "the server is shutting down");
   Avatar* a = Find(id);
   if (!a) return Unexpected(ErrorCode::kNotFound, "no avatar '" + id + "'");
@@ -143,7 +148,8 @@ Result<std::string> Recordings::StartRecording(const std::string& id) {
   }
   std::error_code ec;
   fs::create_directories(options_.dir, ec);
-  if (std::string quota = QuotaRefusal(); !quota.empty()) return Unexpected(ErrorCode::kUnavailable, quota);
+  if (std::string quota = QuotaRefusal(); !quota.empty())
+    return Unexpected(ErrorCode::kUnavailable, quota);
   char stamp[32];
   std::time_t now = std::time(nullptr);
   std::tm tm{};
@@ -152,7 +158,8 @@ Result<std::string> Recordings::StartRecording(const std::string& id) {
   // Avatar ids are checked by the configuration ([A-Za-z0-9_.-], no leading dot): the file
   // stays inside the directory.
   fs::path path = options_.dir / (id + "-" + stamp + ".csv");
-  for (int i = 2; fs::exists(path, ec); ++i) path = options_.dir / (id + "-" + stamp + "-" + std::to_string(i) + ".csv");
+  for (int i = 2; fs::exists(path, ec); ++i)
+    path = options_.dir / (id + "-" + stamp + "-" + std::to_string(i) + ".csv");
   std::lock_guard lock(a->mutex);
   if (a->recorder) return a->recorder->path().string();  // started meanwhile
   dataset::RecordingWriter::Options wo;
@@ -203,7 +210,8 @@ void Recordings::FinishAll() {
     if (st) {
       SPLATCAST_LOG_INFO("server", "recording of '{}' finished: {} frames in {}", id, frames, path);
     } else {
-      SPLATCAST_LOG_ERROR("server", "recording of '{}' could not be finished: {}", id, st.error().ToString());
+      SPLATCAST_LOG_ERROR("server", "recording of '{}' could not be finished: {}", id,
+                          st.error().ToString());
     }
   }
 }
@@ -223,8 +231,9 @@ std::vector<std::string> Recordings::Housekeeping(int64_t now_us) {
   for (auto& [id, a] : avatars_) {
     Stopped s = StopRecording(id);
     if (s.path.empty()) continue;
-    SPLATCAST_LOG_ERROR("server", "recording of '{}' stopped at recording.max_mb ({:g} MB): {} frames kept in {}", id,
-                        double(options_.max_bytes) / 1e6, s.frames, s.path);
+    SPLATCAST_LOG_ERROR(
+        "server", "recording of '{}' stopped at recording.max_mb ({:g} MB): {} frames kept in {}",
+        id, double(options_.max_bytes) / 1e6, s.frames, s.path);
     stopped.push_back(id);
   }
   return stopped;
@@ -234,26 +243,32 @@ std::vector<std::string> Recordings::Housekeeping(int64_t now_us) {
 
 Status Recordings::StartReplay(const std::string& id, const std::string& name, bool loop,
                                std::function<void(Status)> done) {
-  if (!options_.enabled) return Unexpected(ErrorCode::kUnavailable, "recordings are disabled (recording.enabled)");
+  if (!options_.enabled)
+    return Unexpected(ErrorCode::kUnavailable, "recordings are disabled (recording.enabled)");
   Avatar* a = Find(id);
   if (!a) return Unexpected(ErrorCode::kNotFound, "no avatar '" + id + "'");
   // Only plain file names inside the directory: no paths from the network.
   fs::path file = fs::path(name).filename();
   if (name.empty() || file.string() != name || name == "." || name == "..") {
-    return Unexpected(ErrorCode::kInvalidArgument, "recording must be a file name in the recording directory");
+    return Unexpected(ErrorCode::kInvalidArgument,
+                      "recording must be a file name in the recording directory");
   }
   fs::path path = options_.dir / file;
   std::error_code ec;
   auto size = fs::file_size(path, ec);
-  if (ec) return Unexpected(ErrorCode::kNotFound, "no recording '" + core::SafeText(name, 64) + "' (" + ec.message() + ")");
+  if (ec)
+    return Unexpected(ErrorCode::kNotFound,
+                      "no recording '" + core::SafeText(name, 64) + "' (" + ec.message() + ")");
   if (int64_t(size) > options_.max_replay_bytes) {
     return Unexpected(ErrorCode::kInvalidArgument,
-                      fmt::format("'{}' is {:.1f} MB, more than recording.max_replay_mb ({:g} MB)", core::SafeText(name, 64), double(size) / 1e6,
+                      fmt::format("'{}' is {:.1f} MB, more than recording.max_replay_mb ({:g} MB)",
+                                  core::SafeText(name, 64), double(size) / 1e6,
                                   double(options_.max_replay_bytes) / 1e6));
   }
   {
     std::lock_guard lock(a->mutex);
-    if (a->loading) return Unexpected(ErrorCode::kUnavailable, "a replay of '" + id + "' is still loading");
+    if (a->loading)
+      return Unexpected(ErrorCode::kUnavailable, "a replay of '" + id + "' is still loading");
     a->loading = true;
   }
   {
@@ -293,7 +308,8 @@ void Recordings::LoaderLoop() {
         old = std::move(a->replay);
         a->replay = std::make_unique<Replayer>(job.name, std::move(*frames), job.loop, a->mailbox,
                                                [this, a] { return PhoneLive(*a); });
-        SPLATCAST_LOG_INFO("server", "replaying {} onto '{}'{}", job.name, job.avatar, job.loop ? " (loop)" : "");
+        SPLATCAST_LOG_INFO("server", "replaying {} onto '{}'{}", job.name, job.avatar,
+                           job.loop ? " (loop)" : "");
       } else {
         outcome = Unexpected(frames.error());
       }

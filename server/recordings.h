@@ -3,6 +3,11 @@
 // thread, never on the caller's (the WebSocket service thread), and only up to a size limit.
 #pragma once
 
+#include <splatcast/arkit/blendshapes.h>
+#include <splatcast/core/latest_value.h>
+#include <splatcast/core/result.h>
+#include <splatcast/dataset/sequence.h>
+
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
@@ -15,11 +20,6 @@
 #include <thread>
 #include <vector>
 
-#include <splatcast/arkit/blendshapes.h>
-#include <splatcast/core/latest_value.h>
-#include <splatcast/core/result.h>
-#include <splatcast/dataset/sequence.h>
-
 #include "replayer.h"
 
 namespace splatcast::server {
@@ -28,7 +28,7 @@ struct RecordingOptions {
   bool enabled = true;
   std::filesystem::path dir = "recordings";
   int flush_frames = 30;
-  int64_t max_bytes = 1024'000'000;   // recording.max_mb
+  int64_t max_bytes = 1024'000'000;  // recording.max_mb
   int max_files = 1000;
   int64_t max_replay_bytes = 256'000'000;  // recording.max_replay_mb
 };
@@ -64,7 +64,8 @@ class Recordings {
 
   // Checks `name` (a file in the directory, within the size limit) and queues it for the loader;
   // `done` runs on the loader thread with the outcome. An error here means nothing was queued.
-  Status StartReplay(const std::string& id, const std::string& name, bool loop, std::function<void(Status)> done);
+  Status StartReplay(const std::string& id, const std::string& name, bool loop,
+                     std::function<void(Status)> done);
   void StopReplay(const std::string& id);
 
   // Every ~100 ms: flushes running recordings (at most 0.5 s lost on a crash) and stops them all

@@ -1,8 +1,8 @@
 #include "secrets.h"
 
-#include <cstdlib>
-
 #include <splatcast/auth/token.h>
+
+#include <cstdlib>
 
 namespace splatcast::server {
 namespace {
@@ -18,8 +18,9 @@ Result<std::vector<uint8_t>> LoadSecret(const std::string& path, const std::stri
   auto key = auth::LoadKeyFile(path);
   if (!key) return Unexpected(key.error().WithContext(what));
   if (key->size() < auth::kMinKeyBytes) {
-    return Unexpected(ErrorCode::kInvalidArgument, what + ": " + path + " holds " + std::to_string(key->size()) +
-                                                       " bytes, at least " + std::to_string(auth::kMinKeyBytes) + " needed");
+    return Unexpected(ErrorCode::kInvalidArgument,
+                      what + ": " + path + " holds " + std::to_string(key->size()) +
+                          " bytes, at least " + std::to_string(auth::kMinKeyBytes) + " needed");
   }
   return key;
 }

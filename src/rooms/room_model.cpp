@@ -1,35 +1,46 @@
+#include <splatcast/auth/token.h>
+#include <splatcast/core/check.h>
+#include <splatcast/core/log.h>
+#include <splatcast/core/text.h>
 #include <splatcast/rooms/room_model.h>
 
 #include <algorithm>
 #include <cmath>
 #include <set>
 
-#include <splatcast/auth/token.h>
-#include <splatcast/core/check.h>
-#include <splatcast/core/log.h>
-#include <splatcast/core/text.h>
-
 namespace splatcast::rooms {
 
 const char* ToString(MessageKind kind) {
   switch (kind) {
-    case MessageKind::kState: return "state";
-    case MessageKind::kManual: return "manual";
-    case MessageKind::kKeyframe: return "keyframe";
-    case MessageKind::kPing: return "ping";
-    case MessageKind::kOther: return "other";
+    case MessageKind::kState:
+      return "state";
+    case MessageKind::kManual:
+      return "manual";
+    case MessageKind::kKeyframe:
+      return "keyframe";
+    case MessageKind::kPing:
+      return "ping";
+    case MessageKind::kOther:
+      return "other";
   }
   return "other";
 }
 
 Status Limits::Validate() const {
-  for (auto [limit, name] : {std::pair{&messages, "messages"}, {&state, "state"}, {&manual, "manual"},
-                             {&keyframe, "keyframe"}, {&ping, "ping"}, {&abuse, "abuse"}}) {
+  for (auto [limit, name] : {std::pair{&messages, "messages"},
+                             {&state, "state"},
+                             {&manual, "manual"},
+                             {&keyframe, "keyframe"},
+                             {&ping, "ping"},
+                             {&abuse, "abuse"}}) {
     SPLATCAST_RETURN_IF_ERROR(limit->Validate(std::string("rate limit '") + name + "'"));
   }
-  if (join_timeout_us <= 0) return Unexpected(ErrorCode::kInvalidArgument, "join timeout must be > 0");
-  if (room_state_interval_us < 0) return Unexpected(ErrorCode::kInvalidArgument, "room state interval must be >= 0");
-  if (max_name_bytes < 4) return Unexpected(ErrorCode::kInvalidArgument, "names need at least 4 bytes");
+  if (join_timeout_us <= 0)
+    return Unexpected(ErrorCode::kInvalidArgument, "join timeout must be > 0");
+  if (room_state_interval_us < 0)
+    return Unexpected(ErrorCode::kInvalidArgument, "room state interval must be >= 0");
+  if (max_name_bytes < 4)
+    return Unexpected(ErrorCode::kInvalidArgument, "names need at least 4 bytes");
   return Ok();
 }
 
@@ -109,8 +120,8 @@ void RoomModel::Open(SessionId id, const std::string& peer, int64_t now_us) {
   s->peer = peer;
   s->unjoined_since_us = now_us;
   s->messages = TokenBucket(limits_.messages, now_us);
-  const RateLimit* per_kind[kNumMessageKinds] = {&limits_.state, &limits_.manual, &limits_.keyframe, &limits_.ping,
-                                                 &limits_.messages};
+  const RateLimit* per_kind[kNumMessageKinds] = {&limits_.state, &limits_.manual, &limits_.keyframe,
+                                                 &limits_.ping, &limits_.messages};
   for (int k = 0; k < kNumMessageKinds; ++k) s->kinds[k] = TokenBucket(*per_kind[k], now_us);
   s->abuse = TokenBucket(limits_.abuse, now_us);
   sessions_[id] = std::move(s);
@@ -129,20 +140,22 @@ bool RoomModel::Admit(SessionId id, MessageKind kind, uint32_t request_id, int64
   Session* s = FindLocked(id);
   if (!s) return false;
   const int k = int(kind);
-  if (s->messages.Take(now_us) && (kind == MessageKind::kOther || s->kinds[k].Take(now_us))) return true;
+  if (s->messages.Take(now_us) && (kind == MessageKind::kOther || s->kinds[k].Take(now_us)))
+    return true;
   ++counters_.rate_limited[k];
   if (!s->abuse.Take(now_us)) {
     ++counters_.closed_rate_limit;
     s->closing = true;
-    events_->SendError(id, request_id, Refusal::kRateLimited, "rate limit exceeded persistently: closing");
+    events_->SendError(id, request_id, Refusal::kRateLimited,
+                       "rate limit exceeded persistently: closing");
     events_->CloseSession(id, 1008, "rate limit exceeded");
     return false;
   }
   if (now_us - s->last_rate_error_us >= 1'000'000) {  // tell once a second, not once a message
     s->last_rate_error_us = now_us;
-    const RateLimit& l = kind == MessageKind::kOther ? limits_.messages
-                         : kind == MessageKind::kState ? limits_.state
-                         : kind == MessageKind::kManual ? limits_.manual
+    const RateLimit& l = kind == MessageKind::kOther      ? limits_.messages
+                         : kind == MessageKind::kState    ? limits_.state
+                         : kind == MessageKind::kManual   ? limits_.manual
                          : kind == MessageKind::kKeyframe ? limits_.keyframe
                                                           : limits_.ping;
     events_->SendError(id, request_id, Refusal::kRateLimited,
@@ -159,8 +172,8 @@ void RoomModel::Refuse(SessionId id, uint32_t request_id, Refusal code, const st
   if (s) RefuseLocked(*s, request_id, code, message, reason);
 }
 
-void RoomModel::RefuseLocked(Session& s, uint32_t request_id, Refusal code, const std::string& message,
-                             const std::string& reason) {
+void RoomModel::RefuseLocked(Session& s, uint32_t request_id, Refusal code,
+                             const std::string& message, const std::string& reason) {
   ++counters_.refusals[reason];
   events_->SendError(s.id, request_id, code, message);
   if (++s.protocol_errors > limits_.max_protocol_errors) {
@@ -197,7 +210,8 @@ void RoomModel::Join(SessionId id, const JoinRequest& j, uint32_t request_id, in
   auto rit = rooms_.find(j.room);
   if (rit == rooms_.end()) {
     NoteJoinRefusedLocked("room '" + room_text + "' from " + s->peer + ": no such room");
-    return RefuseLocked(*s, request_id, Refusal::kUnknownRoom, "join_room: no room '" + room_text + "'", "unknown_room");
+    return RefuseLocked(*s, request_id, Refusal::kUnknownRoom,
+                        "join_room: no room '" + room_text + "'", "unknown_room");
   }
   Room& room = *rit->second;
   std::string why = JoinRefusalLocked(room, j.token);
@@ -208,7 +222,8 @@ void RoomModel::Join(SessionId id, const JoinRequest& j, uint32_t request_id, in
   if (!why.empty()) {  // never quoting the token
     NoteJoinRefusedLocked("room '" + room.id + "' from " + s->peer + ": " + why);
     ++counters_.refusals[why == "wrong admin token" ? "bad_admin_token" : "bad_token"];
-    events_->SendError(id, request_id, Refusal::kPermissionDenied, "join_room: room '" + room.id + "': " + why);
+    events_->SendError(id, request_id, Refusal::kPermissionDenied,
+                       "join_room: room '" + room.id + "': " + why);
     if (++s->bad_tokens > limits_.max_bad_tokens) {
       s->closing = true;
       events_->CloseSession(id, 1008, "too many failed joins");
@@ -240,7 +255,8 @@ void RoomModel::Leave(SessionId id, int64_t now_us) {
 
 void RoomModel::LeaveLocked(Session& s, int64_t now_us) {
   if (s.room.empty()) return;
-  for (uint32_t sid : std::vector<uint32_t>(s.subscriptions.begin(), s.subscriptions.end())) UnsubscribeLocked(s, sid);
+  for (uint32_t sid : std::vector<uint32_t>(s.subscriptions.begin(), s.subscriptions.end()))
+    UnsubscribeLocked(s, sid);
   ReleaseHeldLocked(s, now_us);
   Room& room = *rooms_[s.room];
   room.viewers.erase(s.id);
@@ -253,11 +269,15 @@ void RoomModel::Subscribe(SessionId id, uint32_t stream_id, uint32_t request_id)
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return;
-  if (s->room.empty()) return RefuseLocked(*s, request_id, Refusal::kNotInRoom, "subscribe: join a room first", "stream");
+  if (s->room.empty())
+    return RefuseLocked(*s, request_id, Refusal::kNotInRoom, "subscribe: join a room first",
+                        "stream");
   auto it = streams_.find(stream_id);
   if (it == streams_.end() || it->second.avatar->room != s->room) {
-    return RefuseLocked(*s, request_id, Refusal::kUnknownStream,
-                        "subscribe: stream " + std::to_string(stream_id) + " is not in room '" + s->room + "'", "stream");
+    return RefuseLocked(
+        *s, request_id, Refusal::kUnknownStream,
+        "subscribe: stream " + std::to_string(stream_id) + " is not in room '" + s->room + "'",
+        "stream");
   }
   SubscribeLocked(*s, stream_id, request_id);
 }
@@ -294,15 +314,16 @@ void RoomModel::Ack(SessionId id, uint32_t frame_id) {
 
 // ------------------------------------------------------------------ avatars
 
-std::optional<std::string> RoomModel::AvatarInRoom(SessionId id, const std::string& avatar_id, uint32_t request_id,
-                                                   const std::string& action) {
+std::optional<std::string> RoomModel::AvatarInRoom(SessionId id, const std::string& avatar_id,
+                                                   uint32_t request_id, const std::string& action) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return std::nullopt;
   auto it = avatars_.find(avatar_id);
   if (it != avatars_.end() && !s->room.empty() && it->second->room == s->room) return avatar_id;
   RefuseLocked(*s, request_id, s->room.empty() ? Refusal::kNotInRoom : Refusal::kUnknownAvatar,
-               action + ": avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room", "avatar");
+               action + ": avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
+               "avatar");
   return std::nullopt;
 }
 
@@ -320,35 +341,40 @@ bool RoomModel::IsAdminLocked(const Session& s) const {
          auth::ConstantTimeEqual(s.admin_token, secrets_.admin_token);
 }
 
-bool RoomModel::MayControlLocked(const Session& s) const { return secrets_.admin_token.empty() || IsAdminLocked(s); }
+bool RoomModel::MayControlLocked(const Session& s) const {
+  return secrets_.admin_token.empty() || IsAdminLocked(s);
+}
 
 bool RoomModel::RequireControl(SessionId id, uint32_t request_id, const std::string& action) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
   if (MayControlLocked(*s)) return true;
-  RefuseLocked(*s, request_id, Refusal::kPermissionDenied, action + ": needs the admin token (JoinRoom.admin_token)",
-               "not_admin");
+  RefuseLocked(*s, request_id, Refusal::kPermissionDenied,
+               action + ": needs the admin token (JoinRoom.admin_token)", "not_admin");
   return false;
 }
 
-bool RoomModel::SetCamera(SessionId id, const std::string& avatar_id, const Camera& c, uint32_t request_id,
-                          int64_t now_us) {
+bool RoomModel::SetCamera(SessionId id, const std::string& avatar_id, const Camera& c,
+                          uint32_t request_id, int64_t now_us) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
   auto it = avatars_.find(avatar_id);
   if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
     RefuseLocked(*s, request_id, Refusal::kUnknownAvatar,
-                 "set_camera: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room", "avatar");
+                 "set_camera: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
+                 "avatar");
     return false;
   }
   auto finite = [](float v) { return std::isfinite(v); };
   if (!finite(c.yaw_deg) || !finite(c.pitch_deg) || !finite(c.distance) || !finite(c.fov_deg) ||
-      std::fabs(c.yaw_deg) > 360 || std::fabs(c.pitch_deg) > 89 || c.distance < 0 || c.distance > 10 || c.fov_deg < 0 ||
-      c.fov_deg > 120 || (c.fov_deg > 0 && c.fov_deg < 5)) {
-    RefuseLocked(*s, request_id, Refusal::kInvalidArgument,
-                 "set_camera: need |yaw| <= 360, |pitch| <= 89, distance 0..10 m, fov 0 or 5..120 degrees", "argument");
+      std::fabs(c.yaw_deg) > 360 || std::fabs(c.pitch_deg) > 89 || c.distance < 0 ||
+      c.distance > 10 || c.fov_deg < 0 || c.fov_deg > 120 || (c.fov_deg > 0 && c.fov_deg < 5)) {
+    RefuseLocked(
+        *s, request_id, Refusal::kInvalidArgument,
+        "set_camera: need |yaw| <= 360, |pitch| <= 89, distance 0..10 m, fov 0 or 5..120 degrees",
+        "argument");
     return false;
   }
   Avatar& a = *it->second;
@@ -358,14 +384,17 @@ bool RoomModel::SetCamera(SessionId id, const std::string& avatar_id, const Came
   return true;
 }
 
-bool RoomModel::TakeManual(SessionId id, const std::string& avatar_id, uint32_t request_id, int64_t now_us) {
+bool RoomModel::TakeManual(SessionId id, const std::string& avatar_id, uint32_t request_id,
+                           int64_t now_us) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
   auto it = avatars_.find(avatar_id);
   if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
-    RefuseLocked(*s, request_id, Refusal::kUnknownAvatar,
-                 "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room", "avatar");
+    RefuseLocked(
+        *s, request_id, Refusal::kUnknownAvatar,
+        "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
+        "avatar");
     return false;
   }
   Avatar& a = *it->second;
@@ -374,7 +403,8 @@ bool RoomModel::TakeManual(SessionId id, const std::string& avatar_id, uint32_t 
     auto holder = sessions_.find(a.holder);
     std::string who = holder != sessions_.end() ? holder->second->name : "another viewer";
     RefuseLocked(*s, request_id, Refusal::kPermissionDenied,
-                 "set_blendshapes: '" + a.def.id + "' is under manual control by " + who + " (an admin may take it)",
+                 "set_blendshapes: '" + a.def.id + "' is under manual control by " + who +
+                     " (an admin may take it)",
                  "held");
     return false;
   }
@@ -383,21 +413,25 @@ bool RoomModel::TakeManual(SessionId id, const std::string& avatar_id, uint32_t 
   return true;
 }
 
-bool RoomModel::ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id, int64_t now_us) {
+bool RoomModel::ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id,
+                              int64_t now_us) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
   auto it = avatars_.find(avatar_id);
   if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
-    RefuseLocked(*s, request_id, Refusal::kUnknownAvatar,
-                 "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room", "avatar");
+    RefuseLocked(
+        *s, request_id, Refusal::kUnknownAvatar,
+        "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
+        "avatar");
     return false;
   }
   Avatar& a = *it->second;
   if (a.holder == 0) return false;
   if (a.holder != id && !IsAdminLocked(*s)) {
     RefuseLocked(*s, request_id, Refusal::kPermissionDenied,
-                 "set_blendshapes: '" + a.def.id + "' is under another viewer's manual control", "held");
+                 "set_blendshapes: '" + a.def.id + "' is under another viewer's manual control",
+                 "held");
     return false;
   }
   a.holder = 0;
@@ -414,7 +448,8 @@ void RoomModel::ReleaseHeldLocked(Session& s, int64_t now_us) {
   }
 }
 
-void RoomModel::SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording, int64_t now_us) {
+void RoomModel::SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording,
+                                int64_t now_us) {
   std::lock_guard lock(mutex_);
   auto it = avatars_.find(avatar_id);
   if (it == avatars_.end()) return;
@@ -427,7 +462,8 @@ void RoomModel::SetAvatarStatus(const std::string& avatar_id, bool mocap_live, b
 
 // ------------------------------------------------------------------ room state
 
-void RoomModel::ChangedLocked(Room& room, RoomEvent event, const ViewerRef& who, SessionId except, int64_t now_us) {
+void RoomModel::ChangedLocked(Room& room, RoomEvent event, const ViewerRef& who, SessionId except,
+                              int64_t now_us) {
   if (room.pending++ == 0) {
     room.pending_event = event;
     room.pending_viewer = who;
@@ -438,7 +474,8 @@ void RoomModel::ChangedLocked(Room& room, RoomEvent event, const ViewerRef& who,
     room.pending_except = 0;
   }
   room.dirty = true;
-  if (now_us - room.last_broadcast_us >= limits_.room_state_interval_us) BroadcastLocked(room, now_us);
+  if (now_us - room.last_broadcast_us >= limits_.room_state_interval_us)
+    BroadcastLocked(room, now_us);
 }
 
 void RoomModel::BroadcastLocked(Room& room, int64_t now_us) {
@@ -453,13 +490,15 @@ void RoomModel::BroadcastLocked(Room& room, int64_t now_us) {
   if (!to.empty()) events_->SendRoomState(to, snap, 0);
 }
 
-RoomSnapshot RoomModel::SnapshotLocked(const Room& room, RoomEvent event, const ViewerRef& who) const {
+RoomSnapshot RoomModel::SnapshotLocked(const Room& room, RoomEvent event,
+                                       const ViewerRef& who) const {
   RoomSnapshot rs;
   rs.room = room.id;
   rs.event = event;
   rs.viewer = who;
   for (const Avatar* a : room.avatars) {
-    AvatarView v{a->def.id, a->def.name, a->def.streams, a->mocap_live, a->recording, a->camera, {}};
+    AvatarView v{a->def.id, a->def.name, a->def.streams, a->mocap_live, a->recording,
+                 a->camera, {}};
     if (a->holder) {
       auto it = sessions_.find(a->holder);
       v.manual_holder = {a->holder, it != sessions_.end() ? it->second->name : ""};
@@ -473,7 +512,8 @@ RoomSnapshot RoomModel::SnapshotLocked(const Room& room, RoomEvent event, const 
 RoomSnapshot RoomModel::Snapshot(const std::string& room_id) const {
   std::lock_guard lock(mutex_);
   auto it = rooms_.find(room_id);
-  return it == rooms_.end() ? RoomSnapshot{} : SnapshotLocked(*it->second, RoomEvent::kSnapshot, {});
+  return it == rooms_.end() ? RoomSnapshot{}
+                            : SnapshotLocked(*it->second, RoomEvent::kSnapshot, {});
 }
 
 // ------------------------------------------------------------------ periodic and reload
@@ -481,17 +521,21 @@ RoomSnapshot RoomModel::Snapshot(const std::string& room_id) const {
 void RoomModel::Tick(int64_t now_us) {
   std::lock_guard lock(mutex_);
   for (auto& [id, s] : sessions_) {
-    if (s->closing || !s->room.empty() || now_us - s->unjoined_since_us < limits_.join_timeout_us) continue;
+    if (s->closing || !s->room.empty() || now_us - s->unjoined_since_us < limits_.join_timeout_us)
+      continue;
     s->closing = true;
     ++counters_.closed_join_timeout;
-    events_->CloseSession(id, 1008, "no JoinRoom within " + std::to_string(limits_.join_timeout_us / 1'000'000) + " s");
+    events_->CloseSession(
+        id, 1008,
+        "no JoinRoom within " + std::to_string(limits_.join_timeout_us / 1'000'000) + " s");
   }
   for (auto& [rid, room] : rooms_) {
-    if (room->dirty && now_us - room->last_broadcast_us >= limits_.room_state_interval_us) BroadcastLocked(*room, now_us);
+    if (room->dirty && now_us - room->last_broadcast_us >= limits_.room_state_interval_us)
+      BroadcastLocked(*room, now_us);
   }
   if (joins_refused_unlogged_ > 0 && now_us - last_refusal_log_us_ >= 10'000'000) {
-    SPLATCAST_LOG_INFO("rooms", "{} join(s) refused since the last report; latest: {}", joins_refused_unlogged_,
-                       last_join_refusal_);
+    SPLATCAST_LOG_INFO("rooms", "{} join(s) refused since the last report; latest: {}",
+                       joins_refused_unlogged_, last_join_refusal_);
     joins_refused_unlogged_ = 0;
     last_refusal_log_us_ = now_us;
   }

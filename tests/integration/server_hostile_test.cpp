@@ -5,8 +5,12 @@
 // The viewers read through paced ~1 Mbit/s links with small receive buffers: a viewer that reads
 // loopback at full speed would hide a server that sends them too much.
 #include <gtest/gtest.h>
-
 #include <signal.h>
+#include <splatcast/client/viewer.h>
+#include <splatcast/client/websocket_client.h>
+#include <splatcast/core/text.h>
+#include <splatcast/dataset/sequence.h>
+#include <splatcast/test/support.h>
 
 #include <algorithm>
 #include <atomic>
@@ -14,12 +18,6 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
-
-#include <splatcast/client/viewer.h>
-#include <splatcast/client/websocket_client.h>
-#include <splatcast/core/text.h>
-#include <splatcast/dataset/sequence.h>
-#include <splatcast/test/support.h>
 
 #include "server_process.h"
 
@@ -44,8 +42,10 @@ fs::path ScratchDir(const std::string& name) {
 std::string MeetingConfig(const fs::path& dir, const std::string& server_extra = "") {
   return "server:\n  bind: 127.0.0.1\n  port: " + std::to_string(FreeTcpPort()) +
          "\n  stats_interval_s: 0\n  stall_timeout_ms: 4000\n" + server_extra +
-         "render:\n  width: 256\n  height: 256\n  fps: 30\nencode:\n  bitrate_kbps: 300\n  jpeg: false\n"
-         "recording:\n  dir: " + (dir / "recordings").string() +
+         "render:\n  width: 256\n  height: 256\n  fps: 30\nencode:\n  bitrate_kbps: 300\n  jpeg: "
+         "false\n"
+         "recording:\n  dir: " +
+         (dir / "recordings").string() +
          "\nrooms:\n  - id: meeting\n    avatars:\n      - id: speaker\n";
 }
 
@@ -68,7 +68,8 @@ std::unique_ptr<Viewer> Connect(int port, const std::string& name = "viewer", in
 // meanwhile (from /metrics), and a viewer counts as connected when the server has not closed it
 // a second after the attack.
 constexpr int64_t kOnTimeUs = 500'000;
-const char kEncoded[] = "splatcast_frames_encoded_total{avatar=\"speaker\",stream=\"1\",codec=\"h264\"}";
+const char kEncoded[] =
+    "splatcast_frames_encoded_total{avatar=\"speaker\",stream=\"1\",codec=\"h264\"}";
 
 struct Watch {
   int connected_at_end = 0;
@@ -105,8 +106,10 @@ Watch WatchWhile(int port, const std::function<void()>& attack, int viewers = 20
       while (phase.load() < 2) {
         auto f = v->Next(100);
         if (!f) return;  // closed (or a RoomState our strict decoder refused)
-        for (const auto& vi : v->room_state().viewers()) r.names_valid &= core::IsValidUtf8(vi.name());
-        if (*f && phase.load() == 1 && (*f)->receive_us - (*f)->send_time_us < kOnTimeUs) ++r.on_time;
+        for (const auto& vi : v->room_state().viewers())
+          r.names_valid &= core::IsValidUtf8(vi.name());
+        if (*f && phase.load() == 1 && (*f)->receive_us - (*f)->send_time_us < kOnTimeUs)
+          ++r.on_time;
       }
       for (auto until = Clock::now() + std::chrono::seconds(1); Clock::now() < until;) {
         if (!v->Next(100)) return;  // the server closed it (control overflow, stall)
@@ -136,7 +139,8 @@ Watch WatchWhile(int port, const std::function<void()>& attack, int viewers = 20
 
 // Floods `make` messages at ~1000/s for `seconds` from one participant; when the server closes it
 // for abuse it reconnects and goes on, as a determined attacker would. Returns reconnects.
-int Flood(int port, double seconds, const std::function<v1::ClientMessage(int)>& make, uint64_t* rate_limited) {
+int Flood(int port, double seconds, const std::function<v1::ClientMessage(int)>& make,
+          uint64_t* rate_limited) {
   int reconnects = 0;
   auto end = Clock::now() + std::chrono::duration<double>(seconds);
   int n = 0;
@@ -171,7 +175,9 @@ class HostileRoom : public ::testing::Test {
       EXPECT_EQ(server_->Stop(), 0);
     }
   }
-  double Metric(const std::string& series) { return MetricValue(HttpGet(server_->port(), "/metrics"), series); }
+  double Metric(const std::string& series) {
+    return MetricValue(HttpGet(server_->port(), "/metrics"), series);
+  }
 
   fs::path dir_;
   std::unique_ptr<ServerProcess> server_;
@@ -181,16 +187,22 @@ TEST_F(HostileRoom, ASetCameraFloodCostsTheOtherViewersNoFrames) {
   uint64_t rate_limited = 0;
   int reconnects = 0;
   Watch w = WatchWhile(server_->port(), [&] {
-    reconnects = Flood(server_->port(), 5.0, [](int i) {
-      v1::ClientMessage m;
-      m.mutable_set_camera()->set_avatar_id("speaker");
-      m.mutable_set_camera()->mutable_camera()->set_yaw_deg(float(i % 90));
-      m.mutable_set_camera()->mutable_camera()->set_distance(1.5f);
-      return m;
-    }, &rate_limited);
+    reconnects = Flood(
+        server_->port(), 5.0,
+        [](int i) {
+          v1::ClientMessage m;
+          m.mutable_set_camera()->set_avatar_id("speaker");
+          m.mutable_set_camera()->mutable_camera()->set_yaw_deg(float(i % 90));
+          m.mutable_set_camera()->mutable_camera()->set_distance(1.5f);
+          return m;
+        },
+        &rate_limited);
   });
-  std::printf("SetCamera flood: %d/20 connected, frames kept worst %.3f mean %.3f; flooder closed %d times, %llu RATE_LIMITED\n",
-              w.connected_at_end, w.worst_share, w.mean_share, reconnects, (unsigned long long)rate_limited);
+  std::printf(
+      "SetCamera flood: %d/20 connected, frames kept worst %.3f mean %.3f; flooder closed %d "
+      "times, %llu RATE_LIMITED\n",
+      w.connected_at_end, w.worst_share, w.mean_share, reconnects,
+      (unsigned long long)rate_limited);
   EXPECT_EQ(w.connected_at_end, 20);
   EXPECT_GE(w.worst_share, 0.9);
   EXPECT_GE(rate_limited, 1u);
@@ -203,35 +215,44 @@ TEST_F(HostileRoom, AJoinRoomFloodCostsTheOtherViewersNoFrames) {
   uint64_t rate_limited = 0;
   int reconnects = 0;
   Watch w = WatchWhile(server_->port(), [&] {
-    reconnects = Flood(server_->port(), 5.0, [](int i) {
-      v1::ClientMessage m;
-      m.mutable_join_room()->set_room("meeting");
-      m.mutable_join_room()->set_name("flood-" + std::to_string(i));
-      return m;
-    }, &rate_limited);
+    reconnects = Flood(
+        server_->port(), 5.0,
+        [](int i) {
+          v1::ClientMessage m;
+          m.mutable_join_room()->set_room("meeting");
+          m.mutable_join_room()->set_name("flood-" + std::to_string(i));
+          return m;
+        },
+        &rate_limited);
   });
-  std::printf("JoinRoom flood: %d/20 connected, frames kept worst %.3f mean %.3f; flooder closed %d times\n",
-              w.connected_at_end, w.worst_share, w.mean_share, reconnects);
+  std::printf(
+      "JoinRoom flood: %d/20 connected, frames kept worst %.3f mean %.3f; flooder closed %d "
+      "times\n",
+      w.connected_at_end, w.worst_share, w.mean_share, reconnects);
   EXPECT_EQ(w.connected_at_end, 20);
   EXPECT_GE(w.worst_share, 0.9);
   EXPECT_GE(reconnects, 1);
 }
 
 TEST_F(HostileRoom, ANameEndingInsideACharacterLeavesEveryRoomStateValid) {
-  const std::string name = std::string(63, 'n') + "\xE2\x82\xAC";  // 66 bytes; 64 would split the euro
-  Watch w = WatchWhile(server_->port(), [&] {
-    auto v = Connect(server_->port(), name);
-    ASSERT_TRUE(v);
-    auto snap = v->Join("meeting", "", v1::CODEC_UNSPECIFIED);
-    ASSERT_TRUE(snap) << snap.error().ToString();  // our own strict decoder read it
-    bool found = false;
-    for (const auto& vi : snap->viewers()) {
-      EXPECT_TRUE(core::IsValidUtf8(vi.name()));
-      found |= vi.name() == std::string(63, 'n');
-    }
-    EXPECT_TRUE(found) << "cut before the euro sign, not inside it";
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  }, 3);
+  const std::string name =
+      std::string(63, 'n') + "\xE2\x82\xAC";  // 66 bytes; 64 would split the euro
+  Watch w = WatchWhile(
+      server_->port(),
+      [&] {
+        auto v = Connect(server_->port(), name);
+        ASSERT_TRUE(v);
+        auto snap = v->Join("meeting", "", v1::CODEC_UNSPECIFIED);
+        ASSERT_TRUE(snap) << snap.error().ToString();  // our own strict decoder read it
+        bool found = false;
+        for (const auto& vi : snap->viewers()) {
+          EXPECT_TRUE(core::IsValidUtf8(vi.name()));
+          found |= vi.name() == std::string(63, 'n');
+        }
+        EXPECT_TRUE(found) << "cut before the euro sign, not inside it";
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      },
+      3);
   EXPECT_EQ(w.connected_at_end, 3) << "no viewer's decoder quit on the name";
   EXPECT_TRUE(w.names_valid);
 }
@@ -239,7 +260,8 @@ TEST_F(HostileRoom, ANameEndingInsideACharacterLeavesEveryRoomStateValid) {
 TEST(HostileConnections, ConnectionsThatNeverJoinAreClosedAndAFreshViewerStillJoins) {
   fs::path dir = ScratchDir("never_join");
   auto server = ServerProcess::Start(
-      MeetingConfig(dir, "  join_timeout_s: 2\n  max_sessions: 320\n  max_connections_per_ip: 0\n"), dir);
+      MeetingConfig(dir, "  join_timeout_s: 2\n  max_sessions: 320\n  max_connections_per_ip: 0\n"),
+      dir);
   ASSERT_TRUE(server && server->port() > 0);
   std::vector<std::unique_ptr<client::WebSocketClient>> idle;
   for (int i = 0; i < 300; ++i) {
@@ -273,7 +295,9 @@ TEST(HostileConnections, OneAddressCannotTakeEverySession) {
     ASSERT_TRUE(held.back()) << i;
   }
   EXPECT_FALSE(Connect(server->port())) << "the 11th from 127.0.0.1 is refused";
-  EXPECT_EQ(MetricValue(HttpGet(server->port(), "/metrics"), "splatcast_clients_rejected_total{reason=\"per_ip\"}"), 1);
+  EXPECT_EQ(MetricValue(HttpGet(server->port(), "/metrics"),
+                        "splatcast_clients_rejected_total{reason=\"per_ip\"}"),
+            1);
   held.pop_back();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_TRUE(Connect(server->port())) << "a slot that frees is usable again";
@@ -286,7 +310,8 @@ void WriteBigRecording(const fs::path& path, double mb) {
   ASSERT_TRUE(w) << w.error().ToString();
   arkit::BlendshapeFrame f;
   for (int i = 0; w->bytes_written() < int64_t(mb * 1e6); ++i) {
-    for (size_t k = 0; k < f.weights.size(); ++k) f.weights[k] = float((i * 7 + int(k) * 13) % 1000) / 1000.f;
+    for (size_t k = 0; k < f.weights.size(); ++k)
+      f.weights[k] = float((i * 7 + int(k) * 13) % 1000) / 1000.f;
     f.timestamp_s = i / 60.0;
     f.receive_time_us = int64_t(i) * 16'667;
     f.sequence = uint64_t(i);
@@ -325,8 +350,10 @@ TEST(HostileReplay, HealthStaysFastWhileA100MbReplayLoads) {
   double load_s = std::chrono::duration<double>(Clock::now() - sent).count();
   std::sort(ms.begin(), ms.end());
   double p99 = ms[std::min(ms.size() - 1, size_t(double(ms.size()) * 0.99))];
-  std::printf("100 MB replay loaded in %.1f s; /healthz during it: %zu requests, p50 %.1f ms, p99 %.1f ms, max %.1f ms\n",
-              load_s, ms.size(), ms[ms.size() / 2], p99, ms.back());
+  std::printf(
+      "100 MB replay loaded in %.1f s; /healthz during it: %zu requests, p50 %.1f ms, p99 %.1f ms, "
+      "max %.1f ms\n",
+      load_s, ms.size(), ms[ms.size() / 2], p99, ms.back());
   EXPECT_GE(ms.size(), 5u) << "the load took long enough to measure";
   EXPECT_LT(p99, 100.0);
   // Pings keep answering on the same connection too.
@@ -376,7 +403,8 @@ TEST(HostileAdmin, AdminRightsEndWhenTheAdminTokenIsRotated) {
       m.mutable_stop_recording()->set_avatar_id("speaker");
     }
     EXPECT_TRUE(v.Send(m));
-    return bool(v.WaitFor(v1::ServerMessage::kRecordingStatus, 2000));  // errors are collected meanwhile
+    return bool(
+        v.WaitFor(v1::ServerMessage::kRecordingStatus, 2000));  // errors are collected meanwhile
   };
   ASSERT_TRUE(record(*admin, true)) << "the admin token works before the rotation";
   ASSERT_TRUE(record(*admin, false));
@@ -384,10 +412,12 @@ TEST(HostileAdmin, AdminRightsEndWhenTheAdminTokenIsRotated) {
   server->Signal(SIGHUP);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   size_t errors_before = admin->errors().size();
-  EXPECT_FALSE(record(*admin, true)) << "a session that joined with the old token cannot record any more";
+  EXPECT_FALSE(record(*admin, true))
+      << "a session that joined with the old token cannot record any more";
   ASSERT_GT(admin->errors().size(), errors_before);
-  bool denied = std::any_of(admin->errors().begin() + long(errors_before), admin->errors().end(),
-                            [](const v1::Error& e) { return e.code() == v1::Error::CODE_PERMISSION_DENIED; });
+  bool denied =
+      std::any_of(admin->errors().begin() + long(errors_before), admin->errors().end(),
+                  [](const v1::Error& e) { return e.code() == v1::Error::CODE_PERMISSION_DENIED; });
   EXPECT_TRUE(denied);
   EXPECT_FALSE(admin->socket().closed()) << "it keeps watching";
   auto fresh = Connect(server->port(), "admin2", 0, "new-admin-token-9876543210");

@@ -1,11 +1,10 @@
 // The session layer on a fake clock: rate limits, coalescing, ownership, deadlines, roles.
 #include <gtest/gtest.h>
+#include <splatcast/core/text.h>
+#include <splatcast/rooms/room_model.h>
 
 #include <algorithm>
 #include <limits>
-
-#include <splatcast/core/text.h>
-#include <splatcast/rooms/room_model.h>
 
 namespace splatcast::rooms {
 namespace {
@@ -37,16 +36,24 @@ struct Recorder : RoomEvents {
   void SendError(SessionId to, uint32_t, Refusal code, const std::string& message) override {
     errors.push_back({to, code, message});
   }
-  void CloseSession(SessionId id, uint16_t code, const std::string&) override { closes.emplace_back(id, code); }
-  void Subscribed(SessionId id, uint32_t stream, uint32_t, int) override { subscribed.emplace_back(id, stream); }
-  void Unsubscribed(SessionId id, uint32_t stream, int) override { unsubscribed.emplace_back(id, stream); }
+  void CloseSession(SessionId id, uint16_t code, const std::string&) override {
+    closes.emplace_back(id, code);
+  }
+  void Subscribed(SessionId id, uint32_t stream, uint32_t, int) override {
+    subscribed.emplace_back(id, stream);
+  }
+  void Unsubscribed(SessionId id, uint32_t stream, int) override {
+    unsubscribed.emplace_back(id, stream);
+  }
   void ManualControlEnded(const std::string& avatar) override { manual_ended.push_back(avatar); }
 
   size_t StatesTo(SessionId id) const {
-    return size_t(std::count_if(states.begin(), states.end(), [&](const State& s) { return s.to == id; }));
+    return size_t(
+        std::count_if(states.begin(), states.end(), [&](const State& s) { return s.to == id; }));
   }
   size_t ErrorsTo(SessionId id, Refusal code) const {
-    return size_t(std::count_if(errors.begin(), errors.end(), [&](const Err& e) { return e.to == id && e.code == code; }));
+    return size_t(std::count_if(errors.begin(), errors.end(),
+                                [&](const Err& e) { return e.to == id && e.code == code; }));
   }
   bool Closed(SessionId id) const {
     return std::any_of(closes.begin(), closes.end(), [&](auto& c) { return c.first == id; });
@@ -54,7 +61,9 @@ struct Recorder : RoomEvents {
 };
 
 std::vector<RoomDef> TwoRooms() {
-  return {RoomDef{"main", {AvatarDef{"a", "A", {{1, Codec::kH264}, {2, Codec::kJpeg}}}, AvatarDef{"b", "B", {{3, Codec::kH264}}}}},
+  return {RoomDef{"main",
+                  {AvatarDef{"a", "A", {{1, Codec::kH264}, {2, Codec::kJpeg}}},
+                   AvatarDef{"b", "B", {{3, Codec::kH264}}}}},
           RoomDef{"locked", {AvatarDef{"c", "C", {{4, Codec::kH264}}}}}};
 }
 
@@ -100,7 +109,9 @@ TEST_F(RoomModelTest, JoinAnswersTheJoinerAndTellsTheOthers) {
   now_ += kSecond;
   Joined(2, "bob");
   ASSERT_EQ(ev_.StatesTo(1), 2u);
-  auto told = std::find_if(ev_.states.begin(), ev_.states.end(), [](auto& s) { return s.to == 1 && s.snap.event == RoomEvent::kViewerJoined; });
+  auto told = std::find_if(ev_.states.begin(), ev_.states.end(), [](auto& s) {
+    return s.to == 1 && s.snap.event == RoomEvent::kViewerJoined;
+  });
   ASSERT_NE(told, ev_.states.end());
   EXPECT_EQ(told->snap.viewer.name, "bob");
 }
@@ -120,7 +131,8 @@ TEST_F(RoomModelTest, AStateFloodIsDroppedToldOnceASecondThenClosed) {
   EXPECT_LE(ev_.ErrorsTo(1, Refusal::kRateLimited), 2u);  // once a second, then the closing notice
   EXPECT_GT(model_.Counters().rate_limited[int(MessageKind::kState)], 400u);
   EXPECT_EQ(model_.Counters().closed_rate_limit, 1u);
-  EXPECT_FALSE(model_.Admit(1, MessageKind::kPing, 0, now_ + kSecond)) << "a closing session gets nothing through";
+  EXPECT_FALSE(model_.Admit(1, MessageKind::kPing, 0, now_ + kSecond))
+      << "a closing session gets nothing through";
 }
 
 TEST_F(RoomModelTest, AChattyClientWithinItsLimitsIsNeverClosed) {
@@ -158,7 +170,8 @@ TEST_F(RoomModelTest, RoomStateIsCoalescedToTenASecondAndEndsOnTheLatestCamera) 
   now_ += kSecond;
   model_.Tick(now_);
   const size_t before = ev_.StatesTo(2);
-  for (int i = 0; i < 1000; ++i) {  // a second of camera changes (admitted, so the coalescing alone)
+  for (int i = 0; i < 1000;
+       ++i) {  // a second of camera changes (admitted, so the coalescing alone)
     now_ += 1000;
     model_.SetCamera(1, "a", Camera{float(i % 360), 0, 1.5f, 0}, 0, now_);
     model_.Tick(now_);
@@ -190,7 +203,8 @@ TEST_F(RoomModelTest, AnIsolatedChangeGoesOutAtOnce) {
 TEST_F(RoomModelTest, CameraOutOfRangeIsRefused) {
   Joined(1);
   EXPECT_FALSE(model_.SetCamera(1, "a", Camera{0, 95, 1, 0}, 3, now_));
-  EXPECT_FALSE(model_.SetCamera(1, "a", Camera{0, 0, std::numeric_limits<float>::quiet_NaN(), 0}, 3, now_));
+  EXPECT_FALSE(
+      model_.SetCamera(1, "a", Camera{0, 0, std::numeric_limits<float>::quiet_NaN(), 0}, 3, now_));
   EXPECT_FALSE(model_.SetCamera(1, "c", Camera{}, 3, now_)) << "c is in another room";
   EXPECT_EQ(ev_.ErrorsTo(1, Refusal::kInvalidArgument), 2u);
   EXPECT_EQ(ev_.ErrorsTo(1, Refusal::kUnknownAvatar), 1u);
@@ -300,7 +314,8 @@ TEST_F(RoomModelTest, TokensOpenRoomsAndGuessersAreClosed) {
   EXPECT_EQ(ev_.ErrorsTo(2, Refusal::kPermissionDenied), 6u);
   EXPECT_TRUE(ev_.Closed(2));
   EXPECT_EQ(model_.Counters().refusals.at("bad_token"), 6u);
-  for (const auto& e : ev_.errors) EXPECT_EQ(e.message.find("guess"), std::string::npos) << "never echo a token";
+  for (const auto& e : ev_.errors)
+    EXPECT_EQ(e.message.find("guess"), std::string::npos) << "never echo a token";
 }
 
 TEST_F(RoomModelTest, SubscriptionsFollowJoinsAndLeaves) {
@@ -334,8 +349,13 @@ TEST(SafeText, ReplacesInvalidBytesAndNeverSplitsACharacter) {
   EXPECT_FALSE(core::IsValidUtf8("\xC0\xAF"));      // overlong '/'
   EXPECT_EQ(core::SafeText("ab\xE2\x82\xAC", 4), "ab");
   EXPECT_EQ(core::SafeText("ab\xE2\x82\xAC", 5), "ab\xE2\x82\xAC");
-  EXPECT_EQ(core::SafeText("a\xFF" "b", 10), "a\xEF\xBF\xBD" "b");
-  for (size_t n = 0; n < 12; ++n) EXPECT_TRUE(core::IsValidUtf8(core::SafeText("\xF0\x9F\x98\x80\xE2\x82\xAC\xC3\xA9", n)));
+  EXPECT_EQ(core::SafeText("a\xFF"
+                           "b",
+                           10),
+            "a\xEF\xBF\xBD"
+            "b");
+  for (size_t n = 0; n < 12; ++n)
+    EXPECT_TRUE(core::IsValidUtf8(core::SafeText("\xF0\x9F\x98\x80\xE2\x82\xAC\xC3\xA9", n)));
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 // Token buckets on an injected clock (microseconds), so limits are tested without sleeping.
 #pragma once
 
+#include <splatcast/core/result.h>
+
 #include <cstdint>
 #include <string>
-
-#include <splatcast/core/result.h>
 
 namespace splatcast::rooms {
 
@@ -17,7 +17,8 @@ struct RateLimit {
 class TokenBucket {
  public:
   TokenBucket() = default;
-  TokenBucket(RateLimit limit, int64_t now_us) : limit_(limit), tokens_(limit.burst), last_us_(now_us) {}
+  TokenBucket(RateLimit limit, int64_t now_us)
+      : limit_(limit), tokens_(limit.burst), last_us_(now_us) {}
   // Spends one token if there is one.
   bool Take(int64_t now_us);
   bool Empty(int64_t now_us);

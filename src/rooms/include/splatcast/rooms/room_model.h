@@ -6,6 +6,9 @@
 // must only queue work (send, close) and never call back into the model.
 #pragma once
 
+#include <splatcast/core/result.h>
+#include <splatcast/rooms/rate_limit.h>
+
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -14,9 +17,6 @@
 #include <span>
 #include <string>
 #include <vector>
-
-#include <splatcast/core/result.h>
-#include <splatcast/rooms/rate_limit.h>
 
 namespace splatcast::rooms {
 
@@ -48,8 +48,8 @@ struct RoomDef {
 
 // Who may join a room, and who is an admin; replaced as a whole on reload.
 struct Secrets {
-  std::string admin_token;                            // "" = control actions are open
-  std::map<std::string, std::string> room_tokens;     // room -> static token ("" = none)
+  std::string admin_token;                                // "" = control actions are open
+  std::map<std::string, std::string> room_tokens;         // room -> static token ("" = none)
   std::map<std::string, std::vector<uint8_t>> room_keys;  // room -> HMAC key of signed tokens
 };
 
@@ -98,8 +98,8 @@ const char* ToString(MessageKind kind);
 
 struct Limits {
   RateLimit messages{1000, 2000};  // every message (acks: one per frame and stream)
-  RateLimit state{60, 120};       // join, leave, subscribe, camera, recording, replay, binding
-  RateLimit manual{90, 180};      // set_blendshapes (a replay from the page sends 60/s)
+  RateLimit state{60, 120};        // join, leave, subscribe, camera, recording, replay, binding
+  RateLimit manual{90, 180};       // set_blendshapes (a replay from the page sends 60/s)
   RateLimit keyframe{4, 8};
   RateLimit ping{10, 20};
   // Dropped messages also drain this bucket; once it is empty the session is closed (1008).
@@ -124,8 +124,10 @@ struct JoinRequest {
 class RoomEvents {
  public:
   virtual ~RoomEvents() = default;
-  virtual void SendRoomState(std::span<const SessionId> to, const RoomSnapshot& state, uint32_t request_id) = 0;
-  virtual void SendError(SessionId to, uint32_t request_id, Refusal code, const std::string& message) = 0;
+  virtual void SendRoomState(std::span<const SessionId> to, const RoomSnapshot& state,
+                             uint32_t request_id) = 0;
+  virtual void SendError(SessionId to, uint32_t request_id, Refusal code,
+                         const std::string& message) = 0;
   virtual void CloseSession(SessionId id, uint16_t code, const std::string& reason) = 0;
   // A subscription began: reset the session's stream, send its config, then ask for a keyframe.
   virtual void Subscribed(SessionId id, uint32_t stream_id, uint32_t request_id, int viewers) = 0;
@@ -160,7 +162,8 @@ class RoomModel {
   // at most once a second, or closed for sustained abuse).
   bool Admit(SessionId id, MessageKind kind, uint32_t request_id, int64_t now_us);
   // A refused request: counted by `reason`, answered, and the session closed after too many.
-  void Refuse(SessionId id, uint32_t request_id, Refusal code, const std::string& message, const std::string& reason);
+  void Refuse(SessionId id, uint32_t request_id, Refusal code, const std::string& message,
+              const std::string& reason);
 
   // ---- rooms
   void Join(SessionId id, const JoinRequest& request, uint32_t request_id, int64_t now_us);
@@ -172,19 +175,22 @@ class RoomModel {
 
   // ---- avatars
   // The avatar id when it is in the session's room; else refuses with kUnknownAvatar.
-  std::optional<std::string> AvatarInRoom(SessionId id, const std::string& avatar_id, uint32_t request_id,
-                                          const std::string& action);
+  std::optional<std::string> AvatarInRoom(SessionId id, const std::string& avatar_id,
+                                          uint32_t request_id, const std::string& action);
   std::vector<std::string> AvatarsInRoom(SessionId id) const;  // empty when not joined
   // Control actions (recording, replay, manual, binding): admin, or open when no admin token.
   bool RequireControl(SessionId id, uint32_t request_id, const std::string& action);
   // Validates and stores the avatar's camera; false (and refused) when out of range.
-  bool SetCamera(SessionId id, const std::string& avatar_id, const Camera& camera, uint32_t request_id, int64_t now_us);
+  bool SetCamera(SessionId id, const std::string& avatar_id, const Camera& camera,
+                 uint32_t request_id, int64_t now_us);
   // Manual control: the session takes the avatar (free, its own, or an admin taking it over).
   bool TakeManual(SessionId id, const std::string& avatar_id, uint32_t request_id, int64_t now_us);
   // Gives the avatar back to mocap (its holder or an admin); true when it was held.
-  bool ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id, int64_t now_us);
+  bool ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id,
+                     int64_t now_us);
   // Liveness and recording, as the daemon sees them; a change reaches the room (coalesced).
-  void SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording, int64_t now_us);
+  void SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording,
+                       int64_t now_us);
 
   // ---- periodic and reload
   // Join deadlines, due coalesced snapshots, aggregated refusal logs. Call every ~20 ms.
@@ -207,7 +213,8 @@ class RoomModel {
   struct Stream;
 
   Session* FindLocked(SessionId id);
-  void RefuseLocked(Session& s, uint32_t request_id, Refusal code, const std::string& message, const std::string& reason);
+  void RefuseLocked(Session& s, uint32_t request_id, Refusal code, const std::string& message,
+                    const std::string& reason);
   void LeaveLocked(Session& s, int64_t now_us);
   void SubscribeLocked(Session& s, uint32_t stream_id, uint32_t request_id);
   void UnsubscribeLocked(Session& s, uint32_t stream_id);
@@ -215,8 +222,10 @@ class RoomModel {
   bool IsAdminLocked(const Session& s) const;
   bool MayControlLocked(const Session& s) const;
   void ReleaseHeldLocked(Session& s, int64_t now_us);
-  // A room-wide change: broadcast now if the last snapshot is old enough, else when Tick finds it due.
-  void ChangedLocked(Room& room, RoomEvent event, const ViewerRef& who, SessionId except, int64_t now_us);
+  // A room-wide change: broadcast now if the last snapshot is old enough, else when Tick finds it
+  // due.
+  void ChangedLocked(Room& room, RoomEvent event, const ViewerRef& who, SessionId except,
+                     int64_t now_us);
   void BroadcastLocked(Room& room, int64_t now_us);
   RoomSnapshot SnapshotLocked(const Room& room, RoomEvent event, const ViewerRef& who) const;
   void NoteJoinRefusedLocked(const std::string& why);
