@@ -314,17 +314,22 @@ void RoomModel::Ack(SessionId id, uint32_t frame_id) {
 
 // ------------------------------------------------------------------ avatars
 
+RoomModel::Avatar* RoomModel::AvatarOfRoomLocked(Session& s, const std::string& avatar_id,
+                                              uint32_t request_id, const std::string& action) {
+  auto it = avatars_.find(avatar_id);
+  if (it != avatars_.end() && !s.room.empty() && it->second->room == s.room) return it->second.get();
+  RefuseLocked(s, request_id, s.room.empty() ? Refusal::kNotInRoom : Refusal::kUnknownAvatar,
+               action + ": avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
+               "avatar");
+  return nullptr;
+}
+
 std::optional<std::string> RoomModel::AvatarInRoom(SessionId id, const std::string& avatar_id,
                                                    uint32_t request_id, const std::string& action) {
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
-  if (!s) return std::nullopt;
-  auto it = avatars_.find(avatar_id);
-  if (it != avatars_.end() && !s->room.empty() && it->second->room == s->room) return avatar_id;
-  RefuseLocked(*s, request_id, s->room.empty() ? Refusal::kNotInRoom : Refusal::kUnknownAvatar,
-               action + ": avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
-               "avatar");
-  return std::nullopt;
+  if (!s || !AvatarOfRoomLocked(*s, avatar_id, request_id, action)) return std::nullopt;
+  return avatar_id;
 }
 
 std::vector<std::string> RoomModel::AvatarsInRoom(SessionId id) const {
@@ -360,13 +365,8 @@ bool RoomModel::SetCamera(SessionId id, const std::string& avatar_id, const Came
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
-  auto it = avatars_.find(avatar_id);
-  if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
-    RefuseLocked(*s, request_id, Refusal::kUnknownAvatar,
-                 "set_camera: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
-                 "avatar");
-    return false;
-  }
+  Avatar* found = AvatarOfRoomLocked(*s, avatar_id, request_id, "set_camera");
+  if (!found) return false;
   auto finite = [](float v) { return std::isfinite(v); };
   if (!finite(c.yaw_deg) || !finite(c.pitch_deg) || !finite(c.distance) || !finite(c.fov_deg) ||
       std::fabs(c.yaw_deg) > 360 || std::fabs(c.pitch_deg) > 89 || c.distance < 0 ||
@@ -377,7 +377,7 @@ bool RoomModel::SetCamera(SessionId id, const std::string& avatar_id, const Came
         "argument");
     return false;
   }
-  Avatar& a = *it->second;
+  Avatar& a = *found;
   if (a.camera == c) return true;
   a.camera = c;
   ChangedLocked(*rooms_[a.room], RoomEvent::kAvatarChanged, {}, 0, now_us);
@@ -389,15 +389,9 @@ bool RoomModel::TakeManual(SessionId id, const std::string& avatar_id, uint32_t 
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
-  auto it = avatars_.find(avatar_id);
-  if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
-    RefuseLocked(
-        *s, request_id, Refusal::kUnknownAvatar,
-        "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
-        "avatar");
-    return false;
-  }
-  Avatar& a = *it->second;
+  Avatar* found = AvatarOfRoomLocked(*s, avatar_id, request_id, "set_blendshapes");
+  if (!found) return false;
+  Avatar& a = *found;
   if (a.holder == id) return true;
   if (a.holder != 0 && !IsAdminLocked(*s)) {
     auto holder = sessions_.find(a.holder);
@@ -418,15 +412,9 @@ bool RoomModel::ReleaseManual(SessionId id, const std::string& avatar_id, uint32
   std::lock_guard lock(mutex_);
   Session* s = FindLocked(id);
   if (!s) return false;
-  auto it = avatars_.find(avatar_id);
-  if (it == avatars_.end() || s->room.empty() || it->second->room != s->room) {
-    RefuseLocked(
-        *s, request_id, Refusal::kUnknownAvatar,
-        "set_blendshapes: avatar '" + core::SafeText(avatar_id, 64) + "' is not in your room",
-        "avatar");
-    return false;
-  }
-  Avatar& a = *it->second;
+  Avatar* found = AvatarOfRoomLocked(*s, avatar_id, request_id, "set_blendshapes");
+  if (!found) return false;
+  Avatar& a = *found;
   if (a.holder == 0) return false;
   if (a.holder != id && !IsAdminLocked(*s)) {
     RefuseLocked(*s, request_id, Refusal::kPermissionDenied,

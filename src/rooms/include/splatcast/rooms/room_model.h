@@ -213,6 +213,9 @@ class RoomModel {
   struct Stream;
 
   Session* FindLocked(SessionId id);
+  // The avatar when it is in the session's room; else refuses the request and returns null.
+  Avatar* AvatarOfRoomLocked(Session& s, const std::string& avatar_id, uint32_t request_id,
+                             const std::string& action);
   void RefuseLocked(Session& s, uint32_t request_id, Refusal code, const std::string& message,
                     const std::string& reason);
   void LeaveLocked(Session& s, int64_t now_us);
