@@ -7,6 +7,7 @@
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <splatcast/arkit/blendshapes.h>
 #include <splatcast/core/check.h>
@@ -19,6 +20,7 @@ namespace {
 constexpr int kIn = arkit::kNumMapped;
 constexpr int kMaxKnn = 16;
 constexpr int kMaxHidden = 512;
+constexpr int kMaxMlpLayers = 8;  // hidden layers
 
 using MatrixXfR = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using MatrixXdR = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -129,8 +131,14 @@ Status TrainOptions::Validate() const {
     // Allowed (plain least squares) but needs X'X invertible; checked at solve time.
   }
   if (knn_k < 1 || knn_k > kMaxKnn) return bad(fmt::format("knn k must be in [1, {}], got {}", kMaxKnn, knn_k));
-  if (mlp_hidden < 1 || mlp_hidden > kMaxHidden) {
-    return bad(fmt::format("mlp hidden size must be in [1, {}], got {}", kMaxHidden, mlp_hidden));
+  if (mlp_hidden.empty() || mlp_hidden.size() > size_t(kMaxMlpLayers)) {
+    return bad(fmt::format("mlp needs 1 to {} hidden layers, got {}", kMaxMlpLayers,
+                           mlp_hidden.size()));
+  }
+  for (int h : mlp_hidden) {
+    if (h < 1 || h > kMaxHidden) {
+      return bad(fmt::format("mlp hidden size must be in [1, {}], got {}", kMaxHidden, h));
+    }
   }
   if (mlp_max_epochs < 1) return bad("mlp max epochs must be >= 1");
   if (mlp_batch < 1) return bad("mlp batch must be >= 1");
@@ -147,7 +155,7 @@ std::string TrainOptions::Label() const {
     case Method::kRidge: return "RR";
     case Method::kRidgeEr: return "RR+ER";
     case Method::kKnn: return fmt::format("KNN (k={})", knn_k);
-    case Method::kMlp: return fmt::format("MLP-{}", mlp_hidden);
+    case Method::kMlp: return fmt::format("MLP ({})", fmt::join(mlp_hidden, "-"));
   }
   return "?";
 }
@@ -237,8 +245,13 @@ void Regressor::FitKnn(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y) {
 }
 
 void Regressor::FitMlp(const Eigen::MatrixXd& x_in, const Eigen::MatrixXd& y_in) {
-  const int h = options_.mlp_hidden;
   const int d = num_outputs_;
+  // Layer widths: 51 -> hidden[0] -> ... -> hidden[L-1] -> D; ReLU after every hidden layer,
+  // linear output.
+  std::vector<int> widths{kIn};
+  for (int h : options_.mlp_hidden) widths.push_back(h);
+  widths.push_back(d);
+  const size_t layers = widths.size() - 1;
   std::mt19937_64 rng(options_.seed);
   // Outputs are standardised so that expression and jaw columns weigh alike in the loss.
   Eigen::VectorXd ym = y_in.colwise().mean().transpose();
@@ -267,20 +280,24 @@ void Regressor::FitMlp(const Eigen::MatrixXd& x_in, const Eigen::MatrixXd& y_in)
     return out;
   };
   MatrixXfR xv = gather(xs, val), yv = gather(yst, val);
-  // He-uniform initialisation (ReLU), Glorot-uniform for the linear output layer.
-  auto init = [&](MatrixXfR& w, int fan_in, int fan_out, double limit) {
+  // He-uniform initialisation for the ReLU layers, Glorot-uniform for the linear output layer.
+  mlp_w_.assign(layers, MatrixXfR());
+  mlp_b_.assign(layers, Eigen::VectorXf());
+  for (size_t l = 0; l < layers; ++l) {
+    const int fan_in = widths[l], fan_out = widths[l + 1];
+    const double limit = l + 1 < layers ? std::sqrt(6.0 / fan_in) : std::sqrt(6.0 / (fan_in + fan_out));
     std::uniform_real_distribution<float> u(float(-limit), float(limit));
-    w.resize(fan_in, fan_out);
-    for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = u(rng);
-  };
-  init(w1_, kIn, h, std::sqrt(6.0 / kIn));
-  init(w2_, h, d, std::sqrt(6.0 / (h + d)));
-  b1_ = Eigen::VectorXf::Zero(h);
-  b2_ = Eigen::VectorXf::Zero(d);
+    mlp_w_[l].resize(fan_in, fan_out);
+    for (Eigen::Index i = 0; i < mlp_w_[l].size(); ++i) mlp_w_[l].data()[i] = u(rng);
+    mlp_b_[l] = Eigen::VectorXf::Zero(fan_out);
+  }
   // Adam state.
-  MatrixXfR m_w1 = MatrixXfR::Zero(kIn, h), v_w1 = m_w1, m_w2 = MatrixXfR::Zero(h, d), v_w2 = m_w2;
-  Eigen::VectorXf m_b1 = Eigen::VectorXf::Zero(h), v_b1 = m_b1, m_b2 = Eigen::VectorXf::Zero(d),
-                  v_b2 = m_b2;
+  std::vector<MatrixXfR> m_w(layers), v_w(layers);
+  std::vector<Eigen::VectorXf> m_b(layers), v_b(layers);
+  for (size_t l = 0; l < layers; ++l) {
+    m_w[l] = v_w[l] = MatrixXfR::Zero(widths[l], widths[l + 1]);
+    m_b[l] = v_b[l] = Eigen::VectorXf::Zero(widths[l + 1]);
+  }
   const float lr = float(options_.mlp_learning_rate), beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f;
   const float l2 = float(options_.mlp_l2);
   int step = 0;
@@ -290,17 +307,27 @@ void Regressor::FitMlp(const Eigen::MatrixXd& x_in, const Eigen::MatrixXd& y_in)
     const float c1 = 1 - std::pow(beta1, float(step)), c2 = 1 - std::pow(beta2, float(step));
     p.array() -= lr * (m.array() / c1) / ((v.array() / c2).sqrt() + eps);
   };
+  // acts[0] = input, acts[l + 1] = output of layer l (after ReLU for hidden layers).
+  std::vector<MatrixXfR> acts(layers + 1);
+  auto forward = [&](const MatrixXfR& xb) -> const MatrixXfR& {
+    acts[0] = xb;
+    for (size_t l = 0; l < layers; ++l) {
+      acts[l + 1] = (acts[l] * mlp_w_[l]).rowwise() + mlp_b_[l].transpose();
+      if (l + 1 < layers) acts[l + 1] = acts[l + 1].cwiseMax(0.f);
+    }
+    return acts[layers];
+  };
   auto loss = [&](const MatrixXfR& xb, const MatrixXfR& yb) {
-    MatrixXfR hid = ((xb * w1_).rowwise() + b1_.transpose()).cwiseMax(0.f);
-    MatrixXfR out = (hid * w2_).rowwise() + b2_.transpose();
+    const MatrixXfR& out = forward(xb);
     return double((out - yb).squaredNorm()) / double(std::max<Eigen::Index>(1, yb.size()));
   };
-  MatrixXfR best_w1 = w1_, best_w2 = w2_;
-  Eigen::VectorXf best_b1 = b1_, best_b2 = b2_;
+  std::vector<MatrixXfR> best_w = mlp_w_;
+  std::vector<Eigen::VectorXf> best_b = mlp_b_;
   double best = std::numeric_limits<double>::infinity();
   int since_best = 0;
   const int batch = std::min<int>(options_.mlp_batch, int(train.size()));
-  MatrixXfR xb, yb;
+  MatrixXfR xb, yb, g, g_w;
+  Eigen::VectorXf g_b;
   for (int epoch = 0; epoch < options_.mlp_max_epochs; ++epoch) {
     std::shuffle(train.begin(), train.end(), rng);
     for (size_t start = 0; start < train.size(); start += size_t(batch)) {
@@ -312,22 +339,20 @@ void Regressor::FitMlp(const Eigen::MatrixXd& x_in, const Eigen::MatrixXd& y_in)
         xb.row(i) = xs.row(train[start + size_t(i)]);
         yb.row(i) = yst.row(train[start + size_t(i)]);
       }
-      MatrixXfR pre = (xb * w1_).rowwise() + b1_.transpose();
-      MatrixXfR hid = pre.cwiseMax(0.f);
-      MatrixXfR out = (hid * w2_).rowwise() + b2_.transpose();
-      // d(mean squared error / 2)/d out.
-      MatrixXfR g_out = (out - yb) / float(bsz);
-      MatrixXfR g_w2 = hid.transpose() * g_out + l2 * w2_ / float(train.size()) * float(bsz);
-      Eigen::VectorXf g_b2 = g_out.colwise().sum().transpose();
-      MatrixXfR g_hid = (g_out * w2_.transpose()).cwiseProduct(
-          (pre.array() > 0.f).cast<float>().matrix());
-      MatrixXfR g_w1 = xb.transpose() * g_hid + l2 * w1_ / float(train.size()) * float(bsz);
-      Eigen::VectorXf g_b1 = g_hid.colwise().sum().transpose();
+      forward(xb);
+      // d(mean squared error / 2)/d out, then back through the layers.
+      g = (acts[layers] - yb) / float(bsz);
       ++step;
-      adam(w1_, m_w1, v_w1, g_w1);
-      adam(w2_, m_w2, v_w2, g_w2);
-      adam(b1_, m_b1, v_b1, g_b1);
-      adam(b2_, m_b2, v_b2, g_b2);
+      for (size_t l = layers; l-- > 0;) {
+        g_w = acts[l].transpose() * g + l2 * mlp_w_[l] / float(train.size()) * float(bsz);
+        g_b = g.colwise().sum().transpose();
+        if (l > 0) {
+          // ReLU derivative: acts[l] > 0 exactly where the pre-activation was > 0.
+          g = (g * mlp_w_[l].transpose()).cwiseProduct((acts[l].array() > 0.f).cast<float>().matrix());
+        }
+        adam(mlp_w_[l], m_w[l], v_w[l], g_w);
+        adam(mlp_b_[l], m_b[l], v_b[l], g_b);
+      }
     }
     mlp_epochs_ = epoch + 1;
     if (options_.progress) options_.progress(mlp_epochs_, options_.mlp_max_epochs);
@@ -336,19 +361,23 @@ void Regressor::FitMlp(const Eigen::MatrixXd& x_in, const Eigen::MatrixXd& y_in)
     if (score < best - 1e-5) {
       best = score;
       since_best = 0;
-      best_w1 = w1_;
-      best_w2 = w2_;
-      best_b1 = b1_;
-      best_b2 = b2_;
+      best_w = mlp_w_;
+      best_b = mlp_b_;
     } else if (++since_best >= options_.mlp_patience) {
       break;
     }
   }
-  w1_ = best_w1;
-  w2_ = best_w2;
-  b1_ = best_b1;
-  b2_ = best_b2;
+  mlp_w_ = std::move(best_w);
+  mlp_b_ = std::move(best_b);
   mlp_best_val_ = best;
+}
+
+std::vector<int> Regressor::mlp_layer_widths() const {
+  std::vector<int> w;
+  if (mlp_w_.empty()) return w;
+  w.push_back(int(mlp_w_.front().rows()));
+  for (const auto& m : mlp_w_) w.push_back(int(m.cols()));
+  return w;
 }
 
 Eigen::MatrixXd Regressor::Predict(const Eigen::MatrixXd& x) const {
@@ -357,9 +386,11 @@ Eigen::MatrixXd Regressor::Predict(const Eigen::MatrixXd& x) const {
     case Method::kRidge:
     case Method::kRidgeEr: return (x * w_).rowwise() + b_.transpose();
     case Method::kMlp: {
-      MatrixXfR xf = x.cast<float>();
-      MatrixXfR hid = ((xf * w1_).rowwise() + b1_.transpose()).cwiseMax(0.f);
-      MatrixXfR out = (hid * w2_).rowwise() + b2_.transpose();
+      MatrixXfR out = x.cast<float>();
+      for (size_t l = 0; l < mlp_w_.size(); ++l) {
+        out = (out * mlp_w_[l]).rowwise() + mlp_b_[l].transpose();
+        if (l + 1 < mlp_w_.size()) out = out.cwiseMax(0.f);
+      }
       out = (out.array().rowwise() * y_std_.transpose().array()).rowwise() +
             y_mean_.transpose().array();
       return out.cast<double>();
@@ -392,20 +423,26 @@ void Regressor::PredictOne(const float* x, float* y) const {
       return;
     }
     case Method::kMlp: {
-      const int h = int(w1_.cols());
-      float hid[kMaxHidden];
-      for (int k = 0; k < h; ++k) hid[k] = b1_[k];
-      for (int i = 0; i < kIn; ++i) {
-        const float xi = x[i];
-        const float* w = w1_.data() + Eigen::Index(i) * h;
-        for (int k = 0; k < h; ++k) hid[k] += xi * w[k];
-      }
-      for (int j = 0; j < d; ++j) y[j] = b2_[j];
-      for (int k = 0; k < h; ++k) {
-        const float a = std::max(hid[k], 0.f);
-        if (a == 0.f) continue;
-        const float* w = w2_.data() + Eigen::Index(k) * d;
-        for (int j = 0; j < d; ++j) y[j] += a * w[j];
+      // Two ping-pong buffers; the input is read in place.
+      float buf[2][kMaxHidden];
+      const float* in = x;
+      int in_w = kIn;
+      for (size_t l = 0; l < mlp_w_.size(); ++l) {
+        const int out_w = int(mlp_w_[l].cols());
+        const bool last = l + 1 == mlp_w_.size();
+        float* out = last ? y : buf[l % 2];
+        for (int k = 0; k < out_w; ++k) out[k] = mlp_b_[l][k];
+        for (int i = 0; i < in_w; ++i) {
+          const float a = in[i];
+          if (a == 0.f) continue;
+          const float* w = mlp_w_[l].data() + Eigen::Index(i) * out_w;
+          for (int k = 0; k < out_w; ++k) out[k] += a * w[k];
+        }
+        if (!last) {
+          for (int k = 0; k < out_w; ++k) out[k] = std::max(out[k], 0.f);
+        }
+        in = out;
+        in_w = out_w;
       }
       for (int j = 0; j < d; ++j) y[j] = y[j] * y_std_[j] + y_mean_[j];
       return;
@@ -465,10 +502,10 @@ Status Regressor::Save(const std::filesystem::path& path) const {
       f.Set("knn_y", Mat(knn_y_));
       break;
     case Method::kMlp:
-      f.Set("mlp_w1", Mat(w1_));
-      f.Set("mlp_b1", Vec(b1_));
-      f.Set("mlp_w2", Mat(w2_));
-      f.Set("mlp_b2", Vec(b2_));
+      for (size_t l = 0; l < mlp_w_.size(); ++l) {
+        f.Set(fmt::format("mlp_w{}", l + 1), Mat(mlp_w_[l]));
+        f.Set(fmt::format("mlp_b{}", l + 1), Vec(mlp_b_[l]));
+      }
       f.Set("y_mean", Vec(y_mean_));
       f.Set("y_std", Vec(y_std_));
       f.Set("seed", Scalar(double(options_.seed)));
@@ -549,19 +586,33 @@ Result<Regressor> Regressor::Load(const std::filesystem::path& path) {
       break;
     }
     case Method::kMlp: {
-      SPLATCAST_ASSIGN_OR_RETURN(Eigen::MatrixXd w1, ReadMat(f, "mlp_w1", kIn, -1));
-      const int64_t h = w1.cols();
-      if (h < 1 || h > kMaxHidden) return bad(fmt::format("key 'mlp_w1': hidden size {} out of range", h));
-      SPLATCAST_ASSIGN_OR_RETURN(Eigen::VectorXd b1, ReadVec(f, "mlp_b1", h));
-      SPLATCAST_ASSIGN_OR_RETURN(Eigen::MatrixXd w2, ReadMat(f, "mlp_w2", h, d));
-      SPLATCAST_ASSIGN_OR_RETURN(Eigen::VectorXd b2, ReadVec(f, "mlp_b2", d));
+      // Layers mlp_w1/mlp_b1 ... mlp_wN/mlp_bN, N >= 2 (files with one hidden layer, written
+      // before the two-hidden-layer MLP, load as they are).
+      int64_t in_w = kIn;
+      r.options_.mlp_hidden.clear();
+      for (int l = 1;; ++l) {
+        const std::string wk = fmt::format("mlp_w{}", l), bk = fmt::format("mlp_b{}", l);
+        if (!f.Has(wk)) break;
+        if (l > kMaxMlpLayers + 1) return bad(fmt::format("more than {} MLP layers", kMaxMlpLayers + 1));
+        SPLATCAST_ASSIGN_OR_RETURN(Eigen::MatrixXd w, ReadMat(f, wk, in_w, -1));
+        const int64_t out_w = w.cols();
+        if (out_w < 1 || out_w > kMaxHidden) {
+          return bad(fmt::format("key '{}': width {} out of range", wk, out_w));
+        }
+        SPLATCAST_ASSIGN_OR_RETURN(Eigen::VectorXd b, ReadVec(f, bk, out_w));
+        r.mlp_w_.push_back((l == 1 ? permute_rows(w) : w).cast<float>());
+        r.mlp_b_.push_back(b.cast<float>());
+        in_w = out_w;
+      }
+      if (r.mlp_w_.size() < 2) return bad("an MLP needs keys mlp_w1, mlp_b1, mlp_w2, mlp_b2");
+      if (in_w != d) {
+        return bad(fmt::format("the last MLP layer has {} outputs, expected {}", in_w, d));
+      }
+      for (size_t l = 0; l + 1 < r.mlp_w_.size(); ++l) {
+        r.options_.mlp_hidden.push_back(int(r.mlp_w_[l].cols()));
+      }
       SPLATCAST_ASSIGN_OR_RETURN(Eigen::VectorXd ym, ReadVec(f, "y_mean", d));
       SPLATCAST_ASSIGN_OR_RETURN(Eigen::VectorXd ys, ReadVec(f, "y_std", d));
-      r.options_.mlp_hidden = int(h);
-      r.w1_ = permute_rows(w1).cast<float>();
-      r.b1_ = b1.cast<float>();
-      r.w2_ = w2.cast<float>();
-      r.b2_ = b2.cast<float>();
       r.y_mean_ = ym.cast<float>();
       r.y_std_ = ys.cast<float>();
       if (f.Has("seed")) {

@@ -54,8 +54,26 @@ CLI::App* SynthGroup(CLI::App& app) {
   return group;
 }
 
+// MLP hidden widths from "32-64" or "32,64" (input side first); empty on a malformed list.
+std::vector<int> ParseHidden(const std::string& text) {
+  std::vector<int> out;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    size_t sep = text.find_first_of("-,", pos);
+    const std::string part = text.substr(pos, sep == std::string::npos ? std::string::npos : sep - pos);
+    char* end = nullptr;
+    const long v = std::strtol(part.c_str(), &end, 10);
+    if (part.empty() || *end != '\0' || v < 1 || v > 4096) return {};
+    out.push_back(int(v));
+    if (sep == std::string::npos) break;
+    pos = sep + 1;
+    if (pos == text.size()) return {};
+  }
+  return out;
+}
+
 struct MethodSpec {
-  std::string name;  // as given: rr, rr+er, knn, mlp32, mlp64, prior
+  std::string name;  // as given: rr, rr+er, knn, mlp (the paper's 32-64), mlpH1-H2..., prior
   mapper::TrainOptions options;
   bool prior_only = false;
 };
@@ -76,13 +94,17 @@ Result<std::vector<MethodSpec>> ParseMethods(const std::string& list, double alp
       m.prior_only = true;
     } else if (item.starts_with("mlp")) {
       m.options.method = mapper::Method::kMlp;
-      m.options.mlp_hidden = item.size() > 3 ? std::atoi(item.c_str() + 3) : 64;
-      if (m.options.mlp_hidden <= 0) return MakeError(ErrorCode::kInvalidArgument, "bad MLP size in '" + item + "'");
+      // "mlp" is the paper's network (hidden 32 -> 64); "mlp128-128" etc. picks other layers.
+      if (item.size() > 3) m.options.mlp_hidden = ParseHidden(item.substr(3));
+      if (m.options.mlp_hidden.empty()) {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         "bad MLP layers in '" + item + "' (e.g. mlp or mlp32-64)");
+      }
     } else if (auto method = mapper::ParseMethod(item)) {
       m.options.method = *method;
     } else {
       return MakeError(ErrorCode::kInvalidArgument,
-                       fmt::format("unknown method '{}' (rr, rr+er, knn, mlp32, mlp64, prior)", item));
+                       fmt::format("unknown method '{}' (rr, rr+er, knn, mlp, mlpH1-H2..., prior)", item));
     }
     out.push_back(m);
     if (comma == std::string::npos) break;
@@ -108,7 +130,8 @@ void RegisterTrain(CLI::App& app) {
     std::string method = "rr+er", prior, out;
     double alpha = 0.1, lambda = 1.0;
     bool intercept = false;
-    int hidden = 64, epochs = 200;
+    std::string hidden = "32-64";
+    int epochs = 200;
     uint64_t seed = 0;
   };
   auto a = std::make_shared<Args>();
@@ -121,7 +144,9 @@ void RegisterTrain(CLI::App& app) {
   sub->add_option("--alpha", a->alpha, "ridge strength")->capture_default_str();
   sub->add_option("--lambda", a->lambda, "ER strength")->capture_default_str();
   sub->add_flag("--intercept", a->intercept, "fit an intercept (centre X and Y)");
-  sub->add_option("--hidden", a->hidden, "MLP hidden units")->capture_default_str();
+  sub->add_option("--hidden", a->hidden,
+                  "MLP hidden layer widths, input side first (the paper's: 32-64)")
+      ->capture_default_str();
   sub->add_option("--epochs", a->epochs, "MLP maximum epochs")->capture_default_str();
   sub->add_option("--seed", a->seed, "MLP seed")->capture_default_str();
   sub->add_option("--out", a->out, "model .npz to write")->required();
@@ -135,7 +160,8 @@ void RegisterTrain(CLI::App& app) {
     o.alpha = a->alpha;
     o.lambda = a->lambda;
     o.intercept = a->intercept;
-    o.mlp_hidden = a->hidden;
+    o.mlp_hidden = ParseHidden(a->hidden);
+    if (o.mlp_hidden.empty()) return Fail("bad --hidden '" + a->hidden + "' (e.g. 32-64)");
     o.mlp_max_epochs = a->epochs;
     o.seed = a->seed;
     Eigen::MatrixXd w_er;
@@ -398,7 +424,7 @@ int RunDrive(const Args& a, const std::vector<MethodSpec>& methods, const flame:
 
 void RegisterEval(CLI::App& app) {
   struct Args {
-    std::string flame, prior, methods = "rr,rr+er,knn,mlp32,mlp64,prior";
+    std::string flame, prior, methods = "rr,rr+er,knn,mlp,prior";
     std::vector<std::string> data, train, test;
     double split = 0.9, alpha = 0.1, lambda = 1.0;
     uint64_t seed = 0;
@@ -415,7 +441,8 @@ void RegisterEval(CLI::App& app) {
       "(--data, temporal split per subject) or subject generalisation (--train / --test)");
   sub->add_option("--flame", a->flame, "FLAME-format model .npz (the subjects' model)")->required();
   sub->add_option("--prior", a->prior, "W_ER prior .npz")->required();
-  sub->add_option("--methods", a->methods, "comma list of rr, rr+er, knn, mlp32, mlp64, prior")
+  sub->add_option("--methods", a->methods, "comma list of rr, rr+er, knn, mlp (the paper's, hidden 32 -> 64), mlpH1-H2... (other "
+                  "layers), prior")
       ->capture_default_str();
   sub->add_option("--data", a->data, "self-reenactment: one paired dataset per subject");
   sub->add_option("--split", a->split, "self-reenactment: training share of each sequence")

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <vector>
 
 #include <Eigen/QR>
 
@@ -168,8 +169,7 @@ TEST(MlpTest, LearnsANonlinearMapAndIsSeeded) {
     y(i, 5) = x(i, 6) * x(i, 6);
   }
   TrainOptions o;
-  o.method = Method::kMlp;
-  o.mlp_hidden = 32;
+  o.method = Method::kMlp;  // the default network: the paper's 51 -> 32 -> 64 -> D
   o.seed = 7;
   auto a = Regressor::Fit(x, y, o);
   auto b = Regressor::Fit(x, y, o);
@@ -180,6 +180,68 @@ TEST(MlpTest, LearnsANonlinearMapAndIsSeeded) {
   const double baseline = std::sqrt((y.rowwise() - y.colwise().mean()).array().square().mean());
   EXPECT_LT(rmse, 0.25 * baseline) << "rmse " << rmse << " vs predicting the mean " << baseline;
   EXPECT_GT(a->mlp_epochs(), 1);
+}
+
+TEST(MlpTest, IsThePapersOneNetworkWithHidden32Then64) {
+  TrainOptions o;
+  o.method = Method::kMlp;
+  EXPECT_EQ(o.mlp_hidden, (std::vector<int>{32, 64}));
+  EXPECT_EQ(o.Label(), "MLP (32-64)");
+  o.mlp_max_epochs = 2;
+  Problem p = MakeProblem(120, 9, 3);
+  auto r = Regressor::Fit(p.x, p.y, o);
+  ASSERT_TRUE(r.has_value()) << r.error().ToString();
+  EXPECT_EQ(r->mlp_layer_widths(), (std::vector<int>{51, 32, 64, 9}));
+  // The file keeps the three layers, and a file from the earlier one-hidden-layer MLP loads.
+  auto dir = test::ScratchDir();
+  ASSERT_TRUE(r->Save(dir / "mlp.npz").has_value());
+  auto back = Regressor::Load(dir / "mlp.npz");
+  ASSERT_TRUE(back.has_value()) << back.error().ToString();
+  EXPECT_EQ(back->mlp_layer_widths(), (std::vector<int>{51, 32, 64, 9}));
+  EXPECT_EQ(back->options().mlp_hidden, (std::vector<int>{32, 64}));
+  o.mlp_hidden = {16};
+  auto one = Regressor::Fit(p.x, p.y, o);
+  ASSERT_TRUE(one.has_value());
+  EXPECT_EQ(one->mlp_layer_widths(), (std::vector<int>{51, 16, 9}));
+  ASSERT_TRUE(one->Save(dir / "one.npz").has_value());
+  auto one_back = Regressor::Load(dir / "one.npz");
+  ASSERT_TRUE(one_back.has_value()) << one_back.error().ToString();
+  EXPECT_LT((one_back->Predict(p.x) - one->Predict(p.x)).cwiseAbs().maxCoeff(), 1e-6);
+  o.mlp_hidden = {};
+  EXPECT_FALSE(o.Validate().has_value());
+  o.mlp_hidden = {32, 0};
+  EXPECT_FALSE(o.Validate().has_value());
+}
+
+TEST(MlpTest, TwoHiddenLayersLearnAKnownNonlinearMapBeyondLinear) {
+  // y = |x0 - x1| and x2 * x3 (no linear map fits them): the 32 -> 64 network gets close, the
+  // best linear fit does not.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int t = 3000;
+  Eigen::MatrixXd x(t, 51), y(t, 4);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = u(rng);
+  for (int i = 0; i < t; ++i) {
+    y(i, 0) = std::abs(x(i, 0) - x(i, 1));
+    y(i, 1) = x(i, 2) * x(i, 3);
+    y(i, 2) = 0;
+    y(i, 3) = 0;
+  }
+  TrainOptions o;
+  o.method = Method::kMlp;
+  o.seed = 1;
+  auto mlp = Regressor::Fit(x, y, o);
+  TrainOptions lin;
+  lin.method = Method::kRidge;
+  lin.alpha = 1e-6;
+  lin.intercept = true;
+  auto rr = Regressor::Fit(x, y, lin);
+  ASSERT_TRUE(mlp.has_value() && rr.has_value());
+  auto rmse = [&](const Regressor& r) {
+    return std::sqrt((r.Predict(x).leftCols(2) - y.leftCols(2)).array().square().mean());
+  };
+  EXPECT_LT(rmse(*mlp), 0.5 * rmse(*rr)) << "mlp " << rmse(*mlp) << " linear " << rmse(*rr);
+  EXPECT_LT(rmse(*mlp), 0.05);
 }
 
 TEST(RegressorTest, SaveLoadRoundTripEveryMethod) {

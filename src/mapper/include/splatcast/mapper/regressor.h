@@ -6,7 +6,9 @@
 //                                   (X'X/T + (alpha + lambda) I) W = X'Y/T + lambda W_ER
 //          (lambda = 0 gives RR; lambda -> inf gives W_ER)
 //   KNN    k nearest neighbours in x (Euclidean), uniform average of their y (k = 3)
-//   MLP    one hidden ReLU layer (32 or 64), Adam, seeded, early stopping on a held-out split
+//   MLP    the paper's: one network with two hidden ReLU layers, 51 -> 32 -> 64 -> E+3 (linear
+//          output), Adam, seeded, early stopping on a held-out split (`mlp_hidden` sets other
+//          depths and widths)
 //
 // With `intercept`, X and Y are centred first and y = x W + b with b = mean(Y) - mean(X) W; the
 // prior applies to W only. A model trained on several subjects is simply trained on their
@@ -15,7 +17,8 @@
 // Model file (.npz, one per model): method (utf-8 bytes), alpha, lambda, intercept, input_names
 // (comma-separated Swift names: the order of the 51 input columns), num_expr, and the method's
 // matrices: W (51,D) and b (D) for RR/RR+ER (plus W_er when trained with a prior), knn_k, knn_x,
-// knn_y for KNN, mlp_w1 (51,H), mlp_b1, mlp_w2 (H,D), mlp_b2, y_mean, y_std for the MLP.
+// knn_y for KNN, mlp_w1 (51,H1), mlp_b1, mlp_w2 (H1,H2), mlp_b2, ..., mlp_wN (H_{N-1},D), mlp_bN,
+// y_mean, y_std for the MLP (files with one hidden layer, N = 2, still load).
 #pragma once
 
 #include <cstdint>
@@ -24,6 +27,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -42,7 +46,7 @@ struct TrainOptions {
   double lambda = 1.0;      // ER strength (the paper's default)
   bool intercept = false;
   int knn_k = 3;
-  int mlp_hidden = 64;
+  std::vector<int> mlp_hidden = {32, 64};  // hidden layer widths, input side first (the paper's)
   int mlp_max_epochs = 200;
   int mlp_batch = 200;
   double mlp_learning_rate = 1e-3;
@@ -54,7 +58,7 @@ struct TrainOptions {
   std::function<void(int, int)> progress;
 
   Status Validate() const;
-  // "RR", "RR+ER", "KNN (k=3)", "MLP-64": the label used in tables.
+  // "RR", "RR+ER", "KNN (k=3)", "MLP (32-64)": the label used in tables.
   std::string Label() const;
 };
 
@@ -72,7 +76,7 @@ class Regressor {
                               Method method = Method::kRidgeEr);
 
   Eigen::MatrixXd Predict(const Eigen::MatrixXd& x) const;  // (T, D)
-  // One frame, allocation-free for every method (KNN keeps k <= 16, MLP hidden <= 512).
+  // One frame, allocation-free for every method (KNN keeps k <= 16, MLP layers <= 512 wide).
   // `x` has 51 values, `y` D values.
   void PredictOne(const float* x, float* y) const;
 
@@ -93,6 +97,8 @@ class Regressor {
   // MLP: epochs run and the best validation loss (standardised MSE).
   int mlp_epochs() const { return mlp_epochs_; }
   double mlp_best_validation() const { return mlp_best_val_; }
+  // MLP: the width of every layer, input and output included ({51, 32, 64, D} for the paper's).
+  std::vector<int> mlp_layer_widths() const;
 
  private:
   using MatrixXfR = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -113,8 +119,9 @@ class Regressor {
   MatrixXfR knn_x_;       // (N, 51)
   MatrixXfR knn_y_;       // (N, D)
   // MLP (float).
-  MatrixXfR w1_, w2_;     // (51, H), (H, D)
-  Eigen::VectorXf b1_, b2_, y_mean_, y_std_;
+  std::vector<MatrixXfR> mlp_w_;        // layer l: (in_l, out_l); 51 -> H1 -> ... -> D
+  std::vector<Eigen::VectorXf> mlp_b_;  // layer l: (out_l)
+  Eigen::VectorXf y_mean_, y_std_;
   int mlp_epochs_ = 0;
   double mlp_best_val_ = 0;
 };
