@@ -126,12 +126,22 @@ Result<double> Ssim(const core::Image& a, const core::Image& b) {
   return SsimPlanar(pa, pb, a.width, a.height, ColourChannels(a), 255.0);
 }
 
+double TemporalStability::Itf() const {
+  if (pairs_ == 0) return 0.0;
+  if (identical_ == pairs_) return std::numeric_limits<double>::infinity();
+  return psnr_sum_ / (pairs_ - identical_);
+}
+
 Status TemporalStability::Add(const core::Image& frame) {
   if (!previous_.Empty()) {
     SPLATCAST_ASSIGN_OR_RETURN(double s, Ssim(previous_, frame));
     SPLATCAST_ASSIGN_OR_RETURN(double p, Psnr(previous_, frame));
     ssim_sum_ += s;
-    psnr_sum_ += std::isinf(p) ? kIdenticalPsnr : std::min(p, kIdenticalPsnr);
+    if (std::isinf(p)) {
+      ++identical_;
+    } else {
+      psnr_sum_ += p;
+    }
     ++pairs_;
   }
   previous_ = frame;

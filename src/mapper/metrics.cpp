@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -35,8 +36,15 @@ Eigen::VectorXd MeshEvaluator::Mesh(const Eigen::VectorXd& y) const {
   return fitter_->PoseJaw(fitter_->Shaped(y.head(e)), y.tail<3>());
 }
 
+double MsiFromVariance(double accel_var) {
+  return accel_var > 0 ? 1.0 / accel_var : std::numeric_limits<double>::infinity();
+}
+
 Result<MeshMetrics> MeshEvaluator::Evaluate(const Eigen::MatrixXd& y_pred,
-                                            const Eigen::MatrixXd& y_true) const {
+                                            const Eigen::MatrixXd& y_true, double fps) const {
+  if (!(fps > 0) || !std::isfinite(fps)) {
+    return MakeError(ErrorCode::kInvalidArgument, fmt::format("fps must be > 0, got {}", fps));
+  }
   const int e = fitter_->NumExpr();
   if (y_pred.rows() != y_true.rows() || y_pred.cols() != y_true.cols()) {
     return MakeError(ErrorCode::kInvalidArgument,
@@ -58,6 +66,10 @@ Result<MeshMetrics> MeshEvaluator::Evaluate(const Eigen::MatrixXd& y_pred,
   Eigen::VectorXd prev_gt[2], prev_pr[2];
   double acc_gt = 0, acc_pr = 0;
   Eigen::Index acc_n = 0;
+  // Per vertex, running sums of the acceleration vector and of its squared norm (mm/s^2).
+  Eigen::MatrixXd a_sum_gt = Eigen::MatrixXd::Zero(3, nv), a_sum_pr = a_sum_gt;
+  Eigen::VectorXd a_sq_gt = Eigen::VectorXd::Zero(nv), a_sq_pr = a_sq_gt;
+  const double to_mm_s2 = 1e3 * fps * fps;
   MeshMetrics m;
   m.per_frame_max.resize(size_t(t));
   double sum_mean = 0;
@@ -83,10 +95,16 @@ Result<MeshMetrics> MeshEvaluator::Evaluate(const Eigen::MatrixXd& y_pred,
     sum_mean += mean / nv;
     if (f >= 2) {
       for (int v = 0; v < nv; ++v) {
-        acc_gt += (gt.segment<3>(3 * v) - 2 * prev_gt[1].segment<3>(3 * v) +
-                   prev_gt[0].segment<3>(3 * v)).norm();
-        acc_pr += (pr.segment<3>(3 * v) - 2 * prev_pr[1].segment<3>(3 * v) +
-                   prev_pr[0].segment<3>(3 * v)).norm();
+        const Eigen::Vector3d ag = to_mm_s2 * (gt.segment<3>(3 * v) - 2 * prev_gt[1].segment<3>(3 * v) +
+                                               prev_gt[0].segment<3>(3 * v));
+        const Eigen::Vector3d ap = to_mm_s2 * (pr.segment<3>(3 * v) - 2 * prev_pr[1].segment<3>(3 * v) +
+                                               prev_pr[0].segment<3>(3 * v));
+        acc_gt += ag.norm();
+        acc_pr += ap.norm();
+        a_sum_gt.col(v) += ag;
+        a_sum_pr.col(v) += ap;
+        a_sq_gt(v) += ag.squaredNorm();
+        a_sq_pr(v) += ap.squaredNorm();
       }
       ++acc_n;
     }
@@ -98,7 +116,7 @@ Result<MeshMetrics> MeshEvaluator::Evaluate(const Eigen::MatrixXd& y_pred,
   m.mve /= double(t);
   m.mean_ve = sum_mean / double(t);
   if (fdd) {
-    double sum = 0;
+    double sum = 0, sum_abs = 0;
     int count = 0;
     for (int v = 0; v < nv && size_t(v) < upper_face_.size(); ++v) {
       if (!upper_face_[size_t(v)]) continue;
@@ -106,12 +124,32 @@ Result<MeshMetrics> MeshEvaluator::Evaluate(const Eigen::MatrixXd& y_pred,
         const double mu = s / double(t);
         return std::sqrt(std::max(0.0, s2 / double(t) - mu * mu));
       };
-      sum += std::abs(sd(s_gt(v), s2_gt(v)) - sd(s_pr(v), s2_pr(v)));
+      const double diff = sd(s_gt(v), s2_gt(v)) - sd(s_pr(v), s2_pr(v));
+      sum += diff;
+      sum_abs += std::abs(diff);
       ++count;
     }
     m.fdd = count > 0 ? sum / count : 0;
+    m.fdd_abs = count > 0 ? sum_abs / count : 0;
   }
-  m.msi = (acc_n > 0 && acc_gt > 0) ? acc_pr / acc_gt : 0;
+  // Variance over time of each vertex's acceleration vector (E|a - mean a|^2, population),
+  // averaged over the vertices. A variance below 1e-12 of the mean squared acceleration is
+  // rounding (e.g. exactly constant acceleration computed through the skinning) and counts as 0.
+  if (acc_n > 0) {
+    const double n = double(acc_n);
+    auto variance = [&](const Eigen::MatrixXd& a_sum, const Eigen::VectorXd& a_sq) {
+      double var = 0;
+      for (int v = 0; v < nv; ++v) var += std::max(0.0, a_sq(v) / n - (a_sum.col(v) / n).squaredNorm());
+      var /= nv;
+      const double second_moment = a_sq.sum() / n / nv;
+      return var <= 1e-12 * second_moment ? 0.0 : var;
+    };
+    m.accel_var_gt = variance(a_sum_gt, a_sq_gt);
+    m.accel_var = variance(a_sum_pr, a_sq_pr);
+  }
+  m.msi = MsiFromVariance(m.accel_var);
+  m.msi_gt = MsiFromVariance(m.accel_var_gt);
+  m.accel_ratio = (acc_n > 0 && acc_gt > 0) ? acc_pr / acc_gt : 0;
   m.expr_rmse = std::sqrt((y_pred.leftCols(e) - y_true.leftCols(e)).array().square().mean());
   m.jaw_rmse_deg = std::sqrt((y_pred.rightCols(3) - y_true.rightCols(3)).rowwise().squaredNorm().mean()) *
                    180.0 / std::numbers::pi;

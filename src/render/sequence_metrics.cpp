@@ -31,6 +31,7 @@ Result<SequenceStability> RenderStability(Renderer& renderer, const scene::Camer
   out.frames = frames;
   out.isi = stability.Isi();
   out.itf = stability.Itf();
+  out.identical_pairs = stability.identical_pairs();
   out.render_ms /= frames;
   return out;
 }

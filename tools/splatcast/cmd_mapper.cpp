@@ -4,6 +4,8 @@
 // files use the same lookup-or-create helper; keep it that way when adding synth subcommands.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -198,9 +200,19 @@ struct Row {
   double predict_fps = 0;
   Eigen::MatrixXd w;             // linear models: (51, D)
   bool images_only = false;      // a reference row with image metrics only (ground truth)
-  // Rendered with --avatar: ISI / ITF (pair-weighted over test subjects), frames rendered.
-  double isi = 0, itf = 0;
+  // Rendered with --avatar: ISI (pair-weighted over test subjects), ITF (mean PSNR over the
+  // pairs that differ, pooled), identical pairs (excluded from ITF), frames rendered.
+  double isi = 0, itf_psnr_sum = 0;
+  int distinct_pairs = 0, identical_pairs = 0;
   int rendered = 0;
+  double Itf() const {
+    return distinct_pairs > 0 ? itf_psnr_sum / distinct_pairs
+                              : std::numeric_limits<double>::infinity();
+  }
+  double IdenticalShare() const {
+    const int pairs = distinct_pairs + identical_pairs;
+    return pairs > 0 ? double(identical_pairs) / pairs : 0.0;
+  }
   double activity = 0;           // mean |expr| (L2) of the rendered frames: how much it moves
 };
 
@@ -263,7 +275,10 @@ void AddStability(const render::SequenceStability& st, double activity, Row* row
   const double pairs = double(st.frames - 1), before = double(std::max(0, row->rendered - 1));
   const double w = pairs / (pairs + before);
   row->isi += w * (st.isi - row->isi);
-  row->itf += w * (st.itf - row->itf);
+  const int distinct = st.frames - 1 - st.identical_pairs;
+  if (distinct > 0) row->itf_psnr_sum += st.itf * distinct;
+  row->distinct_pairs += distinct;
+  row->identical_pairs += st.identical_pairs;
   row->activity += w * (activity - row->activity);
   row->rendered += row->rendered == 0 ? st.frames : st.frames - 1;
 }
@@ -317,24 +332,51 @@ std::string ErrorPlot(const std::vector<Row>& rows, const std::string& title) {
   return s + "</svg></figure>\n";
 }
 
-std::string MarkdownTable(const std::vector<Row>& rows, bool images) {
+// MSI as tables print it: in units of 1e-4 s^4/mm^2 (the paper reports MSI x 1e-4), "inf"
+// for a motion with no variation of acceleration.
+std::string FormatMsi(double msi) {
+  return std::isinf(msi) ? std::string("inf") : fmt::format("{:.4g}", msi / 1e-4);
+}
+
+std::string FormatItf(const Row& r) {
+  return std::isinf(r.Itf()) ? std::string("inf") : fmt::format("{:.2f}", r.Itf());
+}
+
+std::string MarkdownTable(const std::vector<Row>& rows, bool images, bool timing) {
   std::string s =
-      "| Method | MVE (mm) | mean VE (mm) | FDD (mm) | MSI | expr RMSE | jaw RMSE (deg) | "
-      "disentanglement | train (ms) | predict (frames/s) |";
-  s += images ? " ISI | ITF (dB) |\n" : "\n";
-  s += "|---|---|---|---|---|---|---|---|---|---|";
-  s += images ? "---|---|\n" : "\n";
+      "| Method | MVE (mm) | mean VE (mm) | FDD (mm) | FDD-abs (mm) | MSI (1e-4 s^4/mm^2) | "
+      "accel ratio | expr RMSE | jaw RMSE (deg) | disentanglement |";
+  std::string rule = "|---|---|---|---|---|---|---|---|---|---|";
+  if (timing) {
+    s += " train (ms) | predict (frames/s) |";
+    rule += "---|---|";
+  }
+  if (images) {
+    s += " ISI | ITF (dB) | identical pairs |";
+    rule += "---|---|---|";
+  }
+  s += "\n" + rule + "\n";
   for (const Row& r : rows) {
     if (r.images_only) {
-      s += fmt::format("| {} | - | - | - | - | - | - | - | - | - |", r.label);
+      // The tracked ground truth: only its own smoothness (and rendered stability) is defined.
+      s += fmt::format("| {} | - | - | - | - | {} | 1 | - | - | - |", r.label, FormatMsi(r.metrics.msi));
+      if (timing) s += " - | - |";
     } else {
-      s += fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {:.3f} | {:.4f} | {:.3f} | {:.3f} | {} | {} |",
+      s += fmt::format("| {} | {:.3f} | {:.3f} | {:.4f} | {:.4f} | {} | {:.3f} | {:.4f} | {:.3f} | {:.3f} |",
                        r.label, r.metrics.mve * 1e3, r.metrics.mean_ve * 1e3, r.metrics.fdd * 1e3,
-                       r.metrics.msi, r.metrics.expr_rmse, r.metrics.jaw_rmse_deg, r.disentanglement,
-                       r.train_ms > 0 ? fmt::format("{:.1f}", r.train_ms) : "-",
-                       r.predict_fps > 0 ? fmt::format("{:.3g}", r.predict_fps) : "-");
+                       r.metrics.fdd_abs * 1e3, FormatMsi(r.metrics.msi), r.metrics.accel_ratio,
+                       r.metrics.expr_rmse, r.metrics.jaw_rmse_deg, r.disentanglement);
+      if (timing) {
+        s += fmt::format(" {} | {} |", r.train_ms > 0 ? fmt::format("{:.1f}", r.train_ms) : "-",
+                         r.predict_fps > 0 ? fmt::format("{:.3g}", r.predict_fps) : "-");
+      }
     }
-    s += images ? fmt::format(" {:.4f} | {:.2f} |\n", r.isi, r.itf) : "\n";
+    if (images) {
+      s += r.rendered > 0 ? fmt::format(" {:.4f} | {} | {:.1f} % |", r.isi, FormatItf(r),
+                                        100 * r.IdenticalShare())
+                          : std::string(" - | - | - |");
+    }
+    s += "\n";
   }
   return s;
 }
@@ -342,15 +384,26 @@ std::string MarkdownTable(const std::vector<Row>& rows, bool images) {
 // Cross-identity (Table-2 style): no ground truth, image metrics of the driven avatar only.
 std::string DriveTable(const std::vector<Row>& rows) {
   std::string s =
-      "| Method | ISI | ITF (dB) | mean \\|expr\\| | frames | train (ms) | predict (frames/s) |\n"
-      "|---|---|---|---|---|---|---|\n";
+      "| Method | ISI | ITF (dB) | identical pairs | mean \\|expr\\| | frames | train (ms) | "
+      "predict (frames/s) |\n"
+      "|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows) {
-    s += fmt::format("| {} | {:.4f} | {:.2f} | {:.3f} | {} | {} | {} |\n", r.label, r.isi, r.itf,
-                     r.activity, r.rendered,
+    s += fmt::format("| {} | {:.4f} | {} | {:.1f} % | {:.3f} | {} | {} | {} |\n", r.label, r.isi,
+                     FormatItf(r), 100 * r.IdenticalShare(), r.activity, r.rendered,
                      r.train_ms > 0 ? fmt::format("{:.1f}", r.train_ms) : "-",
                      r.predict_fps > 0 ? fmt::format("{:.3g}", r.predict_fps) : "-");
   }
   return s;
+}
+
+// Frames per second from a dataset's timestamps (seconds), 30 when they are absent or flat.
+double FrameRate(const dataset::PairedDataset& d) {
+  const Eigen::Index t = d.timestamp.size();
+  if (t >= 2) {
+    const double span = d.timestamp(t - 1) - d.timestamp(0);
+    if (span > 0 && std::isfinite(span)) return double(t - 1) / span;
+  }
+  return 30.0;
 }
 
 struct Split {
@@ -433,6 +486,7 @@ void RegisterEval(CLI::App& app) {
     std::string avatar, drive;
     int render_frames = 150, render_size = 256;
     float render_radius = 0.7f;
+    bool no_timing = false;
   };
   auto a = std::make_shared<Args>();
   auto* sub = app.add_subcommand(
@@ -454,6 +508,9 @@ void RegisterEval(CLI::App& app) {
   sub->add_option("--epochs", a->epochs, "MLP maximum epochs")->capture_default_str();
   sub->add_option("--seed", a->seed, "MLP seed")->capture_default_str();
   sub->add_option("--markdown", a->markdown, "write the table as Markdown");
+  sub->add_flag("--no-timing", a->no_timing,
+                "leave the train / predict time columns out (a table that is the same on every "
+                "run, for checks)");
   sub->add_option("--report", a->report, "write an HTML report (table, W heatmaps, error plots)");
   sub->add_option("--title", a->title, "report / table title");
   sub->add_option("--avatar", a->avatar,
@@ -580,7 +637,7 @@ void RegisterEval(CLI::App& app) {
           Eigen::MatrixXd pred = reg.Predict(t.arkit);
           const double sec = MsSince(t0) / 1e3;
           row.predict_fps += (double(t.NumFrames()) / std::max(sec, 1e-9)) * double(t.NumFrames()) / double(total_test);
-          auto met = se->evaluator->Evaluate(pred, t.Targets());
+          auto met = se->evaluator->Evaluate(pred, t.Targets(), FrameRate(t));
           if (!met) return Fail(met.error().ToString());
           if (ar) {
             double activity = 0;
@@ -592,7 +649,10 @@ void RegisterEval(CLI::App& app) {
           row.metrics.mve += w * met->mve;
           row.metrics.mean_ve += w * met->mean_ve;
           row.metrics.fdd += w * met->fdd;
-          row.metrics.msi += w * met->msi;
+          row.metrics.fdd_abs += w * met->fdd_abs;
+          row.metrics.accel_var += w * met->accel_var;
+          row.metrics.accel_var_gt += w * met->accel_var_gt;
+          row.metrics.accel_ratio += w * met->accel_ratio;
           row.metrics.expr_rmse += w * met->expr_rmse;
           row.metrics.jaw_rmse_deg += w * met->jaw_rmse_deg;
           row.metrics.per_frame_max.insert(row.metrics.per_frame_max.end(), met->per_frame_max.begin(),
@@ -607,18 +667,26 @@ void RegisterEval(CLI::App& app) {
       row.metrics.mve /= sum_w;
       row.metrics.mean_ve /= sum_w;
       row.metrics.fdd /= sum_w;
-      row.metrics.msi /= sum_w;
+      row.metrics.fdd_abs /= sum_w;
+      // MSI of the test set: 1 / the frame-weighted mean of the subjects' variances.
+      row.metrics.accel_var /= sum_w;
+      row.metrics.accel_var_gt /= sum_w;
+      row.metrics.msi = mapper::MsiFromVariance(row.metrics.accel_var);
+      row.metrics.msi_gt = mapper::MsiFromVariance(row.metrics.accel_var_gt);
+      row.metrics.accel_ratio /= sum_w;
       row.metrics.expr_rmse /= sum_w;
       row.metrics.jaw_rmse_deg /= sum_w;
       row.disentanglement = dis_sum / double(splits.size());
       rows.push_back(std::move(row));
     }
     bar.Finish();
-    if (ar) {  // the tracked ground truth, rendered the same way: the stability to aim for
+    {  // the tracked ground truth: its MSI (and, rendered the same way, its stability) to aim for
       Row gt;
       gt.label = "Ground truth (tracked)";
       gt.images_only = true;
+      if (!rows.empty()) gt.metrics.msi = rows.front().metrics.msi_gt;
       for (const Split& s : splits) {
+        if (!ar) break;
         for (const auto& t : s.test) {
           double activity = 0;
           auto st = RenderSequence(*ar, t.Targets(), &activity);
@@ -630,7 +698,7 @@ void RegisterEval(CLI::App& app) {
     }
     // Reference: the disentanglement of the generic performer's own fields (ideal locality of
     // the regions through this model), i.e. of W_ER's targets.
-    const std::string table = MarkdownTable(rows, bool(ar));
+    const std::string table = MarkdownTable(rows, bool(ar), !a->no_timing);
     std::printf("%s\n%s", a->title.c_str(), table.c_str());
     std::printf("test frames: %lld; %zu training split(s)\n", static_cast<long long>(total_test), splits.size());
     if (ar) {
@@ -646,14 +714,14 @@ void RegisterEval(CLI::App& app) {
           "sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:"
           "4px 8px}}figure{{margin:1em 0}}</style></head><body><h1>{0}</h1>",
           a->title);
-      html += "<table><tr><th>Method</th><th>MVE (mm)</th><th>mean VE (mm)</th><th>FDD (mm)</th><th>MSI</th>"
+      html += "<table><tr><th>Method</th><th>MVE (mm)</th><th>mean VE (mm)</th><th>FDD (mm)</th><th>MSI (1e-4 s^4/mm^2)</th>"
               "<th>expr RMSE</th><th>jaw RMSE (deg)</th><th>disentanglement</th><th>train (ms)</th></tr>";
       for (const Row& r : rows) {
         if (r.images_only) continue;
-        html += fmt::format("<tr><td>{}</td><td>{:.3f}</td><td>{:.3f}</td><td>{:.4f}</td><td>{:.3f}</td><td>{:.4f}</td>"
+        html += fmt::format("<tr><td>{}</td><td>{:.3f}</td><td>{:.3f}</td><td>{:.4f}</td><td>{}</td><td>{:.4f}</td>"
                             "<td>{:.3f}</td><td>{:.3f}</td><td>{:.1f}</td></tr>",
                             r.label, r.metrics.mve * 1e3, r.metrics.mean_ve * 1e3, r.metrics.fdd * 1e3,
-                            r.metrics.msi, r.metrics.expr_rmse, r.metrics.jaw_rmse_deg,
+                            FormatMsi(r.metrics.msi), r.metrics.expr_rmse, r.metrics.jaw_rmse_deg,
                             r.disentanglement, r.train_ms);
       }
       html += "</table><p>Metric definitions: docs/metrics.md.</p><h2>Mapping matrices</h2>";

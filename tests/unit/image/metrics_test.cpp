@@ -90,12 +90,30 @@ TEST(TemporalStability, AdjacentFrameMeans) {
   const auto a = RandomImage(16, 16, 3, 7), b = RandomImage(16, 16, 3, 8);
   ASSERT_TRUE(t.Add(a).has_value());
   EXPECT_EQ(t.pairs(), 0);
-  ASSERT_TRUE(t.Add(a).has_value());  // identical: SSIM 1, PSNR counted at 100 dB
+  ASSERT_TRUE(t.Add(a).has_value());  // identical: SSIM 1; excluded from ITF, counted apart
   ASSERT_TRUE(t.Add(b).has_value());
   EXPECT_EQ(t.pairs(), 2);
+  EXPECT_EQ(t.identical_pairs(), 1);
   EXPECT_NEAR(t.Isi(), (1.0 + *Ssim(a, b)) / 2, 1e-12);
-  EXPECT_NEAR(t.Itf(), (100.0 + *Psnr(a, b)) / 2, 1e-12);
+  EXPECT_NEAR(t.Itf(), *Psnr(a, b), 1e-12);  // the identical pair does not inflate ITF
   EXPECT_FALSE(t.Add(RandomImage(8, 8, 3, 1)).has_value());
+}
+
+TEST(TemporalStability, IdenticalFramesAreExcludedFromItfNotCapped) {
+  // A run of repeats (as KNN produces) between two different frames: ITF is the PSNR of the
+  // one changing pair, whatever the number of repeats; all-identical is a still image (+inf).
+  const auto a = RandomImage(16, 16, 3, 7), b = RandomImage(16, 16, 3, 8);
+  TemporalStability repeats;
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(repeats.Add(a).has_value());
+  ASSERT_TRUE(repeats.Add(b).has_value());
+  EXPECT_EQ(repeats.pairs(), 5);
+  EXPECT_EQ(repeats.identical_pairs(), 4);
+  EXPECT_NEAR(repeats.Itf(), *Psnr(a, b), 1e-12);
+  TemporalStability still;
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(still.Add(a).has_value());
+  EXPECT_EQ(still.identical_pairs(), 2);
+  EXPECT_TRUE(std::isinf(still.Itf()));
+  EXPECT_EQ(still.Isi(), 1.0);
 }
 
 }  // namespace

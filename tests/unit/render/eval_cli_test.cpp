@@ -67,21 +67,21 @@ TEST_F(EvalCli, SelfReenactmentTableHasIsiAndItf) {
             0);
   auto md = core::ReadFileText(d + "self.md");
   ASSERT_TRUE(md.has_value());
-  ASSERT_NE(md->find("| ISI | ITF (dB) |"), std::string::npos) << *md;
+  ASSERT_NE(md->find("| ISI | ITF (dB) | identical pairs |"), std::string::npos) << *md;
   const auto rows = Rows(*md);
   ASSERT_EQ(rows.size(), 4u) << *md;  // 3 methods + the rendered ground truth
   EXPECT_EQ(rows[3][0], "Ground truth (tracked)");
   for (const auto& r : rows) {
-    ASSERT_EQ(r.size(), 12u) << *md;
-    const double isi = std::atof(r[10].c_str()), itf = std::atof(r[11].c_str());
+    ASSERT_EQ(r.size(), 15u) << *md;
+    const double isi = std::atof(r[12].c_str()), itf = std::atof(r[13].c_str());
     EXPECT_GT(isi, 0.5) << r[0];
     EXPECT_LE(isi, 1.0) << r[0];
     EXPECT_GT(itf, 20.0) << r[0];
-    EXPECT_LE(itf, 100.0) << r[0];
+    EXPECT_NE(r[13], "inf") << r[0];
   }
   // The tracked sequence moves, so its adjacent frames are not identical.
-  EXPECT_LT(std::atof(rows[3][10].c_str()), 1.0);
-  EXPECT_LT(std::atof(rows[3][11].c_str()), 100.0);
+  EXPECT_LT(std::atof(rows[3][12].c_str()), 1.0);
+  EXPECT_EQ(rows[3][14], "0.0 %");
 }
 
 TEST_F(EvalCli, CrossIdentityDriveReportsImageMetricsOnly) {
@@ -98,8 +98,8 @@ TEST_F(EvalCli, CrossIdentityDriveReportsImageMetricsOnly) {
   const auto rows = Rows(*md);
   ASSERT_EQ(rows.size(), 2u) << *md;
   for (const auto& r : rows) {
-    ASSERT_EQ(r.size(), 7u) << *md;
-    EXPECT_EQ(r[4], "10");  // frames rendered
+    ASSERT_EQ(r.size(), 8u) << *md;
+    EXPECT_EQ(r[5], "10");  // frames rendered
     EXPECT_GT(std::atof(r[1].c_str()), 0.5);
     EXPECT_GT(std::atof(r[2].c_str()), 20.0);
   }

@@ -52,6 +52,7 @@ TEST(RenderStability, MatchesPairwiseMetricsOfTheFrames) {
   }
   EXPECT_NEAR(st->isi, ssim / 5, 1e-12);
   EXPECT_NEAR(st->itf, psnr / 5, 1e-9);
+  EXPECT_EQ(st->identical_pairs, 0);
   EXPECT_LT(st->isi, 0.999);  // the frames really differ
   EXPECT_GT(st->render_ms, 0.0);
 }
@@ -63,14 +64,17 @@ TEST(RenderStability, StillIsPerfectAndFasterMotionScoresLower) {
   auto s0 = RenderStability(*renderer, cam, {}, 4, std::ref(still));
   ASSERT_TRUE(s0.has_value());
   EXPECT_DOUBLE_EQ(s0->isi, 1.0);
-  EXPECT_DOUBLE_EQ(s0->itf, image::TemporalStability::kIdenticalPsnr);
+  // Identical pairs are excluded from ITF and counted; all identical is a still image: +inf.
+  EXPECT_EQ(s0->identical_pairs, 3);
+  EXPECT_TRUE(std::isinf(s0->itf));
   Drift slow{still.base, {}, 0.002f}, fast{still.base, {}, 0.01f};
   auto s1 = RenderStability(*renderer, cam, {}, 4, std::ref(slow));
   auto s2 = RenderStability(*renderer, cam, {}, 4, std::ref(fast));
   ASSERT_TRUE(s1.has_value() && s2.has_value());
   EXPECT_GT(s1->isi, s2->isi);
   EXPECT_GT(s1->itf, s2->itf);
-  EXPECT_LT(s1->itf, 100.0);
+  EXPECT_TRUE(std::isfinite(s1->itf));
+  EXPECT_EQ(s1->identical_pairs, 0);
 }
 
 TEST(RenderStability, BadInputIsAnError) {

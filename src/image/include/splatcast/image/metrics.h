@@ -30,20 +30,23 @@ Result<double> SsimPlanar(std::span<const float> a, std::span<const float> b, in
 
 // Temporal stability of a rendered sequence, from adjacent frames t and t+1:
 //   ISI = mean over t of SSIM(frame_t, frame_t+1)   (inter-frame SSIM)
-//   ITF = mean over t of PSNR(frame_t, frame_t+1)   (inter-frame transformation fidelity;
-//         identical adjacent frames are counted at 100 dB so the mean stays finite)
+//   ITF = mean of PSNR(frame_t, frame_t+1) over the pairs that differ (inter-frame
+//         transformation fidelity). Identical pairs have PSNR = +infinity; they are EXCLUDED
+//         from the mean, not capped, and counted apart (identical_pairs()), so that a method
+//         that repeats frames (KNN) is not scored by an arbitrary cap. When every pair is
+//         identical, ITF is +infinity (a still image).
 // Higher means steadier. Feed frames one at a time; only the previous frame is kept.
 class TemporalStability {
  public:
-  static constexpr double kIdenticalPsnr = 100.0;
   Status Add(const core::Image& frame);
   int pairs() const { return pairs_; }
+  int identical_pairs() const { return identical_; }
   double Isi() const { return pairs_ ? ssim_sum_ / pairs_ : 0.0; }
-  double Itf() const { return pairs_ ? psnr_sum_ / pairs_ : 0.0; }
+  double Itf() const;
 
  private:
   core::Image previous_;
-  int pairs_ = 0;
+  int pairs_ = 0, identical_ = 0;
   double ssim_sum_ = 0, psnr_sum_ = 0;
 };
 

@@ -3,10 +3,14 @@
 //
 //   MVE   mean over frames of the maximum per-vertex L2 error                  (metres)
 //   MeanVE mean over frames and vertices of the per-vertex L2 error            (metres)
-//   FDD   upper-face dynamics deviation: mean over upper-face vertices of
-//         |std_t |v_gt - v0| - std_t |v_pred - v0||                             (metres)
-//   MSI   motion smoothness index: mean |second difference| of predicted vertices over the
-//         same quantity on ground truth (1 = as smooth as ground truth, > 1 = jitter)
+//   FDD   upper-face dynamics deviation, signed as CodeTalker defines it: mean over upper-face
+//         vertices of std_t |v_gt - v0| - std_t |v_pred - v0|                  (metres)
+//         (> 0: the prediction's upper face moves less than the ground truth's)
+//   FDD-abs the same mean of the absolute per-vertex difference (our earlier "FDD")
+//   MSI   motion smoothness index, the paper's: 1 / variance of vertex acceleration, with
+//         a = (v_{t+1} - 2 v_t + v_{t-1}) fps^2 in mm/s^2 and the variance taken per vertex over
+//         time and averaged over vertices (s^4/mm^2; higher = smoother; +inf for zero variance)
+//   accel ratio: sum |a_pred| / sum |a_gt| (1 = as much acceleration as the ground truth)
 //   Disentanglement: under single-blendshape activation, the share of vertex motion outside the
 //         blendshape's own region, averaged over the 51 blendshapes (0 = perfectly local)
 #pragma once
@@ -24,8 +28,13 @@ namespace splatcast::mapper {
 struct MeshMetrics {
   double mve = 0;
   double mean_ve = 0;
-  double fdd = 0;
-  double msi = 0;
+  double fdd = 0;            // signed (CodeTalker)
+  double fdd_abs = 0;        // mean |per-vertex difference|
+  double accel_var = 0;      // prediction: mean per-vertex variance of acceleration, mm^2/s^4
+  double accel_var_gt = 0;   // the same on the ground truth
+  double msi = 0;            // 1 / accel_var, s^4/mm^2 (+inf when accel_var == 0)
+  double msi_gt = 0;         // 1 / accel_var_gt
+  double accel_ratio = 0;    // sum |a_pred| / sum |a_gt| (0 when the ground truth is still)
   double expr_rmse = 0;      // over all expression coefficients
   double jaw_rmse_deg = 0;   // jaw axis-angle error, degrees
   std::vector<double> per_frame_max;  // the quantity MVE averages, per frame
@@ -40,8 +49,10 @@ class MeshEvaluator {
   MeshEvaluator(const ExpressionJawFitter& fitter, std::vector<bool> upper_face,
                 Eigen::MatrixXf regions, int num_vertices = 0);
 
-  // y (T, E+3) each; T >= 1.
-  Result<MeshMetrics> Evaluate(const Eigen::MatrixXd& y_pred, const Eigen::MatrixXd& y_true) const;
+  // y (T, E+3) each; T >= 1; `fps` > 0 is the frame rate (MSI's acceleration is per s^2). With
+  // T < 3 there is no acceleration: accel_var = 0 and MSI = +inf.
+  Result<MeshMetrics> Evaluate(const Eigen::MatrixXd& y_pred, const Eigen::MatrixXd& y_true,
+                               double fps) const;
   // The disentanglement score of a model (see above); needs regions.
   Result<double> Disentanglement(const Regressor& model) const;
   // The same score for 51 given outputs, row b = the response to unit blendshape b minus the
@@ -56,6 +67,9 @@ class MeshEvaluator {
   Eigen::MatrixXf regions_;
   int num_vertices_;
 };
+
+// MSI from a variance: 1 / var, +inf when var <= 0 (no variation of acceleration at all).
+double MsiFromVariance(double accel_var);
 
 // Upper-face mask from region masks: union of the eye and brow blendshapes' regions
 // (eyeBlink..eyeWide both sides, browDown, browInnerUp, browOuterUp).

@@ -15,7 +15,8 @@ namespace splatcast::render {
 struct SequenceStability {
   int frames = 0;         // frames rendered (pairs = frames - 1)
   double isi = 0;         // mean SSIM(frame_t, frame_t+1), 1 = identical frames
-  double itf = 0;         // mean PSNR(frame_t, frame_t+1) in dB, identical pairs count 100 dB
+  double itf = 0;         // mean PSNR(frame_t, frame_t+1) in dB over the pairs that differ
+  int identical_pairs = 0;  // pairs with identical frames (excluded from itf)
   double render_ms = 0;   // mean renderer time per frame
 };
 
