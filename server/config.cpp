@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <functional>
@@ -78,6 +79,7 @@ const std::vector<Scalar>& Scalars() {
       Make("server.join_timeout_s", "int", "10", "a connection that has not joined a room this long after opening (or leaving one) is closed (1008)", &ServerConfig::join_timeout_s, ToInt),
       Make("server.max_connections_per_ip", "int", "200", "WebSocket connections from one IP address beyond this are refused (0 = no cap)", &ServerConfig::max_connections_per_ip, ToInt),
       Make("server.room_state_interval_ms", "int", "100", "room-wide RoomState at most this often; changes in between are coalesced", &ServerConfig::room_state_interval_ms, ToInt),
+      Make("server.advertise_host", "string", "\"\"", "address phones are told to send mocap to (the \"Connect your phone\" panel); \"\" = each listener's bind address, or this machine's non-loopback IPv4 addresses", &ServerConfig::advertise_host, kStr),
       Make("limits.messages_per_s", "float", "1000", "per session: client messages of any kind per second (acks are one per frame and stream)", &ServerConfig::rate_messages_per_s, ToFloat),
       Make("limits.messages_burst", "float", "2000", "per session: burst of messages of any kind", &ServerConfig::rate_messages_burst, ToFloat),
       Make("limits.state_per_s", "float", "60", "per session: state changes per second (join, leave, subscribe, camera, recording, replay, binding)", &ServerConfig::rate_state_per_s, ToFloat),
@@ -291,6 +293,10 @@ Status ServerConfig::Validate() const {
   if (join_timeout_s < 1 || join_timeout_s > 3600) return bad("server.join_timeout_s", "outside 1..3600");
   if (max_connections_per_ip < 0) return bad("server.max_connections_per_ip", "below 0");
   if (room_state_interval_ms < 0 || room_state_interval_ms > 10000) return bad("server.room_state_interval_ms", "outside 0..10000");
+  if (advertise_host.size() > 253 ||
+      std::any_of(advertise_host.begin(), advertise_host.end(), [](char ch) { return ch <= ' ' || ch == '/' || ch == 127; })) {
+    return bad("server.advertise_host", "'" + advertise_host + "' is not a host name or address");
+  }
   for (const auto& o : allowed_origins) {
     const size_t scheme = o.rfind("https://", 0) == 0 ? 8 : o.rfind("http://", 0) == 0 ? 7 : 0;
     if (!scheme || o.size() == scheme || o.find('/', scheme) != std::string::npos) {

@@ -73,6 +73,7 @@ struct ServerConfig {
   int max_connections_per_ip = 200;
   std::vector<std::string> allowed_origins;  // empty = any Origin
   int room_state_interval_ms = 100;
+  std::string advertise_host;  // "" = listener bind addresses / this machine's addresses
   // limits.*: per-session token buckets (rooms::Limits)
   float rate_messages_per_s = 1000, rate_messages_burst = 2000;
   float rate_state_per_s = 60, rate_state_burst = 120;

@@ -1,5 +1,7 @@
 #include "demo.h"
 
+#include "phone_setup.h"
+
 #include <ifaddrs.h>
 #include <netinet/in.h>
 #include <arpa/inet.h>
@@ -25,20 +27,6 @@ std::string CacheDir(const ServerConfig& config) {
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/splatcast";
   if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/splatcast";
   return ".splatcast-cache";
-}
-
-std::vector<std::string> LanAddresses() {
-  std::vector<std::string> out;
-  ifaddrs* list = nullptr;
-  if (getifaddrs(&list) != 0) return out;
-  for (ifaddrs* i = list; i; i = i->ifa_next) {
-    if (!i->ifa_addr || i->ifa_addr->sa_family != AF_INET) continue;
-    char buf[INET_ADDRSTRLEN];
-    inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(i->ifa_addr)->sin_addr, buf, sizeof(buf));
-    if (std::string(buf).rfind("127.", 0) != 0) out.push_back(buf);
-  }
-  freeifaddrs(list);
-  return out;
 }
 
 }  // namespace

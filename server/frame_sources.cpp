@@ -1,5 +1,7 @@
 #include "frame_sources.h"
 
+#include "phone_setup.h"
+
 #include <chrono>
 
 #include <splatcast/avatar/animated_avatar.h>
@@ -39,7 +41,7 @@ class AvatarFrameSource final : public pipeline::FrameSource {
     o.yaw_degrees = view.yaw_deg;
     o.pitch_degrees = view.pitch_deg;
     o.radius = view.distance > 0 ? view.distance : default_distance_;
-    o.fovy_degrees = view.fov_deg > 0 ? view.fov_deg : 20.0f;
+    o.fovy_degrees = view.fov_deg > 0 ? view.fov_deg : kDefaultFovDeg;
     o.width = width;
     o.height = height;
     out->Resize(width, height, 3);
@@ -99,7 +101,7 @@ Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfi
   if (!fm) return Unexpected(fm.error().WithContext(where));
   auto animated = avatar::AnimatedAvatar::Create(std::move(*av), shared);
   if (!animated) return Unexpected(animated.error().WithContext(where));
-  float distance = a.camera_distance > 0 ? a.camera_distance : 1.0f;
+  float distance = DefaultDistance(a);
   auto pool = std::make_unique<scene::ThreadPool>(config.render_threads);
   // "auto" takes OpenGL only on a hardware GPU: llvmpipe would compete for the same cores.
   auto backend = render_gl::CreateRenderer(config.render_backend, {.pool = pool.get()});

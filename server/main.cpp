@@ -19,6 +19,7 @@
 #include "config.h"
 #include "daemon.h"
 #include "demo.h"
+#include "phone_setup.h"
 
 namespace {
 
@@ -92,7 +93,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", in.log_level, "log.level: debug, info, warn, error, off");
   app.add_option("--ready-file", ready_file, "write 'port=N' here once serving (for scripts and tests)");
   app.add_flag("--print-config", print_config, "print the effective configuration and exit");
-  app.footer("Signals: SIGTERM/SIGINT drain and exit 0; SIGHUP reloads avatars, mappers, tokens and bindings.");
+  app.footer("Open http://localhost:8080/ (server.port) in a browser once it runs.\n" + server::DefaultPortsHelp() +
+             "\nSignals: SIGTERM/SIGINT drain and exit 0; SIGHUP reloads avatars, mappers, tokens and bindings.");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -140,6 +142,9 @@ int main(int argc, char** argv) {
   std::string host = (config.bind == "0.0.0.0" || config.bind.empty()) ? "localhost" : config.bind;
   SPLATCAST_LOG_INFO("server", "serving on {}://{}:{}/ (WebSocket protocol splatcast.v1, /metrics, /healthz)",
                      scheme, host, actual_port);
+  SPLATCAST_LOG_INFO("server", "open {}://{}:{}/ in a browser; mocap listeners (UDP):\n{}", scheme, host, actual_port,
+                     config.listeners.empty() ? std::string("  none (ingest.listeners is empty)\n")
+                                              : server::ListenerSummary(config));
   if (in.demo) server::PrintDemoBanner(config, actual_port, (*daemon)->tls());
   if (!ready_file.empty()) {
     std::ofstream(ready_file) << "port=" << actual_port << "\n";

@@ -75,6 +75,23 @@ bool Recordings::PhoneLive(const Avatar& a) const {
   return t > 0 && NowUs() - t < 1'000'000;
 }
 
+Recordings::Driver Recordings::DriverOf(const std::string& id, int64_t now_us,
+                                       int64_t phone_window_us) {
+  Avatar* a = Find(id);
+  if (!a) return Driver::kNone;
+  int64_t t = a->last_phone_us.load();
+  if (t > 0 && now_us - t < phone_window_us) return Driver::kPhone;
+  std::lock_guard lock(a->mutex);
+  if (a->loading || (a->replay && !a->replay->finished())) return Driver::kReplay;
+  if (a->idle && !a->idle->finished()) return Driver::kIdle;
+  return Driver::kNone;
+}
+
+int64_t Recordings::LastPhoneFrameUs(const std::string& id) {
+  Avatar* a = Find(id);
+  return a ? a->last_phone_us.load() : 0;
+}
+
 Status Recordings::StartIdle(const std::string& id, const std::string& spec) {
   Avatar* a = Find(id);
   if (!a) return Unexpected(ErrorCode::kNotFound, "no avatar '" + id + "'");

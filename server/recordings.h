@@ -68,6 +68,13 @@ class Recordings {
                      std::function<void(Status)> done);
   void StopReplay(const std::string& id);
 
+  // What feeds the avatar's mailbox now, as the room's mocap status shows it: a phone (a frame
+  // within `phone_window_us`), a replay, the idle animation, or nothing.
+  enum class Driver { kNone, kPhone, kReplay, kIdle };
+  Driver DriverOf(const std::string& id, int64_t now_us, int64_t phone_window_us = 2'000'000);
+  // When the latest phone frame reached the avatar (steady clock; 0 = never).
+  int64_t LastPhoneFrameUs(const std::string& id);
+
   // Every ~100 ms: flushes running recordings (at most 0.5 s lost on a crash) and stops them all
   // once the directory passes its size quota. Returns the avatars whose recording stopped.
   std::vector<std::string> Housekeeping(int64_t now_us);

@@ -244,6 +244,10 @@ struct Listener {
   uint64_t errors_since_warn = 0;
   uint64_t datagrams_at_last_log = 0;
   uint32_t last_drop_count = 0;  // the kernel's cumulative SO_RXQ_OVFL count, as last seen
+  // The latest unknown sender (a phone the allowlist refuses, or one sending to the wrong
+  // listener): kept as an address, turned into text only when Stats() is read.
+  asio::ip::address last_refused;
+  int64_t last_refused_us = 0;
 
   // Touched only on the ingest thread.
   uint16_t port = 0;
@@ -398,6 +402,8 @@ struct Ingest::Impl {
     const std::string* route = l.Route(ep);
     if (route == nullptr) {
       ++l.stats.unknown_senders;
+      l.last_refused = ep.address();
+      l.last_refused_us = now;
       return true;
     }
     const SenderKey key(ep.address(), *route);
@@ -777,6 +783,11 @@ std::vector<ListenerStats> Ingest::Stats() const {
     std::lock_guard lock(l->mutex);
     ListenerStats s = l->stats;
     s.avatar = l->options.avatar;
+    if (l->last_refused_us != 0) {
+      s.last_refused_sender = l->last_refused.to_string();
+      s.last_refused_us = l->last_refused_us;
+    }
+    for (const auto& b : l->options.senders) s.bound_avatars.push_back(b.avatar);
     for (const auto& [key, state] : l->senders) {
       s.senders.push_back(
           {key.first.to_string(), key.second, state.datagrams, state.frames, state.last_seen_us});

@@ -83,6 +83,7 @@ struct RoomModel::Session {
   int protocol_errors = 0;
   int bad_tokens = 0;
   uint32_t last_ack = 0;
+  int64_t rtt_us = 0;
   bool closing = false;  // asked the transport to close it; ignore what still arrives
   TokenBucket messages, kinds[kNumMessageKinds], abuse;
   int64_t last_rate_error_us = INT64_MIN / 2;
@@ -310,6 +311,12 @@ bool RoomModel::IsSubscribed(SessionId id, uint32_t stream_id) const {
 void RoomModel::Ack(SessionId id, uint32_t frame_id) {
   std::lock_guard lock(mutex_);
   if (Session* s = FindLocked(id)) s->last_ack = frame_id;
+}
+
+void RoomModel::ReportRtt(SessionId id, int64_t rtt_us) {
+  if (rtt_us < 0 || rtt_us > kMaxReportedRttUs) return;  // nonsense is ignored, not stored
+  std::lock_guard lock(mutex_);
+  if (Session* s = FindLocked(id)) s->rtt_us = rtt_us;
 }
 
 // ------------------------------------------------------------------ avatars
@@ -564,7 +571,7 @@ std::vector<SessionInfo> RoomModel::JoinedSessions() const {
   std::lock_guard lock(mutex_);
   std::vector<SessionInfo> out;
   for (const auto& [id, s] : sessions_) {
-    if (!s->room.empty()) out.push_back({id, s->room, s->last_ack});
+    if (!s->room.empty()) out.push_back({id, s->room, s->last_ack, s->rtt_us});
   }
   return out;
 }

@@ -48,7 +48,7 @@ class ServerTest : public ::testing::Test {
                                        {"fc_replay", "facecap", 0}, {"vmc_replay", "vmc", 0},
                                        {"llf_replay", "livelink", 0}, {"ifm_replay", "ifacialmocap", 0},
                                        {"rec", "facecap", 0},       {"fan", "facecap", 0},
-                                       {"replay_dst", "facecap", 0}};
+                                       {"replay_dst", "facecap", 0}, {"guarded", "facecap", 0}};
     std::string yaml = "server:\n  bind: 127.0.0.1\n  port: " + std::to_string(FreeTcpPort()) +
                        "\n  stall_timeout_ms: 1500\n  max_protocol_errors: 1000\n  stats_interval_s: 0\n"
                        "render:\n  width: 256\n  height: 256\n  fps: 30\n"
@@ -64,6 +64,7 @@ class ServerTest : public ::testing::Test {
       a.udp_port = FreeUdpPort();
       yaml += "    - name: " + a.id + "\n      protocol: " + a.protocol + "\n      address: 127.0.0.1\n      port: " +
               std::to_string(a.udp_port) + "\n      avatar: " + a.id + "\n";
+      if (a.id == "guarded") yaml += "      allowed_senders: [10.9.9.9]\n";
     }
     server_ = ServerProcess::Start(yaml, *dir_).release();
   }
@@ -229,6 +230,7 @@ TEST_F(ServerTest, MalformedPacketsAreCountedAndServingContinues) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::string metrics = HttpGet(server_->port(), "/metrics");
   for (const auto& a : *avatars_) {
+    if (a.id == "guarded") continue;  // its allowlist refuses 127.0.0.1 before any parsing
     double errors = MetricValue(metrics, "splatcast_ingest_errors_total{listener=\"" + a.id + "\",protocol=\"" + a.protocol + "\",reason=\"parse\"}");
     EXPECT_GE(errors, 1) << a.id << " did not count its malformed datagrams\n" << metrics.substr(0, 0);
   }
@@ -499,6 +501,148 @@ TEST_F(ServerTest, HealthReadinessAndMetrics) {
   std::string page = HttpGet(server_->port(), "/", &status);
   EXPECT_EQ(status, 200);
   EXPECT_NE(page.find("<html"), std::string::npos);
+}
+
+// The default view is reported as the camera it is (1 m, 20 degrees), not as zeros a client
+// would have to guess (it guessed 0.6 m, so "zoom out" zoomed in); a zero in SetCamera is stored
+// as the default it stands for.
+TEST_F(ServerTest, RoomStateCarriesTheEffectiveCamera) {
+  auto v = Connect(false);
+  ASSERT_TRUE(v);
+  auto room = v->Join("main", "", v1::CODEC_UNSPECIFIED);
+  ASSERT_TRUE(room);
+  const v1::AvatarInfo* fan = nullptr;
+  for (const auto& a : room->avatars()) {
+    if (a.avatar_id() == "fan") fan = &a;
+  }
+  ASSERT_TRUE(fan);
+  EXPECT_FLOAT_EQ(fan->camera().distance(), 1.0f);
+  EXPECT_FLOAT_EQ(fan->camera().fov_deg(), 20.0f);
+  v1::ClientMessage m;
+  auto* c = m.mutable_set_camera();
+  c->set_avatar_id("fan");
+  c->mutable_camera()->set_yaw_deg(30);
+  ASSERT_TRUE(v->Send(m));
+  for (;;) {
+    auto rs = v->WaitFor(v1::ServerMessage::kRoomState, 3000);
+    ASSERT_TRUE(rs) << "no RoomState with the new camera";
+    for (const auto& a : rs->room_state().avatars()) {
+      if (a.avatar_id() != "fan" || a.camera().yaw_deg() != 30) continue;
+      EXPECT_FLOAT_EQ(a.camera().distance(), 1.0f) << "0 is stored as the default distance";
+      EXPECT_FLOAT_EQ(a.camera().fov_deg(), 20.0f);
+      return;
+    }
+  }
+}
+
+// Stats.rtt_us is the round trip the client reported in its last Ping (docs/protocol.md).
+TEST_F(ServerTest, StatsCarryTheRoundTripTheClientReported) {
+  auto v = Connect(false);
+  ASSERT_TRUE(v);
+  ASSERT_TRUE(v->Join("main", "", v1::CODEC_UNSPECIFIED));
+  v1::ClientMessage m;
+  m.mutable_ping()->set_client_time_us(1);
+  m.mutable_ping()->set_last_rtt_us(4321);
+  ASSERT_TRUE(v->Send(m));
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(6);
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto st = v->WaitFor(v1::ServerMessage::kStats, 3000);
+    ASSERT_TRUE(st) << "no Stats";
+    if (st->stats().rtt_us() == 4321) return;
+  }
+  ADD_FAILURE() << "Stats.rtt_us never showed the reported 4321 us";
+}
+
+// MocapStatus: on join the room's listeners with the port and address to type into the app;
+// then every second the live status: a phone (`splatcast replay`) shows as DRIVER_PHONE with its
+// address and packet rate, and 2 s after it stops the avatar is no longer "live".
+TEST_F(ServerTest, MocapStatusListsListenersAndFollowsAPhone) {
+  auto v = Connect(false);
+  ASSERT_TRUE(v);
+  ASSERT_TRUE(v->Join("main", "", v1::CODEC_UNSPECIFIED));
+  auto first = v->WaitFor(v1::ServerMessage::kMocapStatus, 1500);
+  ASSERT_TRUE(first) << "no MocapStatus right after the join";
+  const Avatar& llf = Find("llf_replay");
+  const v1::MocapListener* listener = nullptr;
+  for (const auto& l : first->mocap_status().listeners()) {
+    if (l.name() == "llf_replay") listener = &l;
+    EXPECT_NE(l.name(), "secret") << "listeners of other rooms are not listed";
+  }
+  ASSERT_TRUE(listener) << first->mocap_status().DebugString();
+  EXPECT_EQ(listener->protocol(), "livelink");
+  EXPECT_EQ(int(listener->port()), llf.udp_port);
+  ASSERT_EQ(listener->hosts_size(), 1);
+  EXPECT_EQ(listener->hosts(0), "127.0.0.1") << "the listener's own bind address";
+  EXPECT_EQ(listener->avatar_id(), "llf_replay");
+
+  auto driver_of = [](const v1::MocapStatus& s, const std::string& id) {
+    for (const auto& a : s.avatars()) {
+      if (a.avatar_id() == id) return a.driver();
+    }
+    return v1::AvatarDriver::DRIVER_UNSPECIFIED;
+  };
+  std::thread phone([&] { Drive(llf, {{"jawOpen", 1.f}}, true, *dir_); });
+  bool live = false, sender_seen = false;
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(8);
+  while (!(live && sender_seen) && std::chrono::steady_clock::now() < deadline) {
+    auto s = v->WaitFor(v1::ServerMessage::kMocapStatus, 2000);
+    if (!s) break;
+    live |= driver_of(s->mocap_status(), "llf_replay") == v1::AvatarDriver::DRIVER_PHONE;
+    for (const auto& l : s->mocap_status().listeners()) {
+      if (l.name() != "llf_replay") continue;
+      for (const auto& snd : l.senders()) {
+        sender_seen |= snd.address() == "127.0.0.1" && snd.frames() > 0 && snd.last_seen_ms_ago() >= 0;
+      }
+    }
+  }
+  phone.join();
+  EXPECT_TRUE(live) << "the avatar never showed DRIVER_PHONE while the phone sent";
+  EXPECT_TRUE(sender_seen) << "the phone's address never showed under its listener";
+  bool idle = false;
+  deadline = std::chrono::steady_clock::now() + std::chrono::seconds(6);
+  while (!idle && std::chrono::steady_clock::now() < deadline) {
+    auto s = v->WaitFor(v1::ServerMessage::kMocapStatus, 2000);
+    if (!s) break;
+    idle = driver_of(s->mocap_status(), "llf_replay") != v1::AvatarDriver::DRIVER_PHONE;
+  }
+  EXPECT_TRUE(idle) << "still DRIVER_PHONE seconds after the phone stopped";
+}
+
+// A sender the allowlist refuses shows up as refused, with its address, under its listener.
+TEST_F(ServerTest, MocapStatusShowsARefusedSender) {
+  auto v = Connect(false);
+  ASSERT_TRUE(v);
+  ASSERT_TRUE(v->Join("main", "", v1::CODEC_UNSPECIFIED));
+  const Avatar& g = Find("guarded");  // allowed_senders: [10.9.9.9]; we send from 127.0.0.1
+  const char junk[] = "not from the allowed phone";
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(6);
+  while (std::chrono::steady_clock::now() < deadline) {
+    ASSERT_TRUE(SendUdp(g.udp_port, junk, sizeof(junk)));
+    auto s = v->WaitFor(v1::ServerMessage::kMocapStatus, 2000);
+    ASSERT_TRUE(s);
+    for (const auto& l : s->mocap_status().listeners()) {
+      if (l.name() != "guarded" || l.unknown_senders() == 0) continue;
+      EXPECT_FALSE(l.open_to_anyone());
+      EXPECT_EQ(l.last_refused_sender(), "127.0.0.1");
+      EXPECT_GE(l.last_refused_ms_ago(), 0);
+      EXPECT_EQ(l.senders_size(), 0) << "a refused sender gets no decoder state";
+      return;
+    }
+  }
+  ADD_FAILURE() << "the refused datagrams never showed in MocapStatus";
+}
+
+// `splatcastd --help` says which URL to open and which UDP ports the phone apps use.
+TEST(ServerHelp, ListsTheUrlAndTheMocapPorts) {
+  auto dir = ScratchDir();
+  std::string bin = Bin("server/splatcastd");
+  ASSERT_EQ(RunCommand(bin + " --help > " + (dir / "help.txt").string() + " 2>&1"), 0);
+  std::ifstream in(dir / "help.txt");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("http://localhost:8080/"), std::string::npos) << text;
+  for (const char* s : {"Face Cap 9000", "Live Link Face 11111", "iFacialMocap 49983", "VMC 39539"}) {
+    EXPECT_NE(text.find(s), std::string::npos) << s << "\n" << text;
+  }
 }
 
 TEST(ServerExitCodes, ConfigErrorsStartupFailuresAndUsageAreDistinct) {

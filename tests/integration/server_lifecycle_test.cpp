@@ -254,7 +254,13 @@ TEST(ServerLifecycle, SigtermTellsClientsCompletesRecordingsAndExitsZero) {
     auto m = viewer->Next(200);
     if (!m) break;  // closed
   }
-  for (const auto& e : viewer->errors()) told |= e.code() == v1::Error::CODE_SHUTTING_DOWN;
+  for (const auto& e : viewer->errors()) {
+    if (e.code() != v1::Error::CODE_SHUTTING_DOWN) continue;
+    told = true;
+    // Clients reconnect by themselves: the message must not ask the person to do it.
+    EXPECT_EQ(e.message().find("reconnect to continue"), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find("reconnect by themselves"), std::string::npos) << e.message();
+  }
   EXPECT_TRUE(told) << server->Log();
   EXPECT_EQ(viewer->socket().close_code(), 1001);
   int code = server->Wait(8000);

@@ -342,6 +342,23 @@ TEST_F(RoomModelTest, TooManyRefusalsClose) {
   EXPECT_EQ(model_.Counters().refusals.at("parse"), 21u);
 }
 
+TEST_F(RoomModelTest, ReportedRoundTripIsKeptPerSessionAndNonsenseIgnored) {
+  Joined(1);
+  auto rtt = [&] {
+    for (const auto& s : model_.JoinedSessions()) {
+      if (s.id == 1) return s.rtt_us;
+    }
+    return int64_t{-1};
+  };
+  EXPECT_EQ(rtt(), 0) << "nothing reported yet";
+  model_.ReportRtt(1, 2345);
+  EXPECT_EQ(rtt(), 2345);
+  model_.ReportRtt(1, -5);
+  model_.ReportRtt(1, kMaxReportedRttUs + 1);
+  EXPECT_EQ(rtt(), 2345) << "a negative or absurd report keeps the last good one";
+  model_.ReportRtt(99, 10);  // an unknown session is ignored
+}
+
 TEST(SafeText, ReplacesInvalidBytesAndNeverSplitsACharacter) {
   EXPECT_TRUE(core::IsValidUtf8("h\xC3\xA9llo \xF0\x9F\x98\x80"));
   EXPECT_FALSE(core::IsValidUtf8("\xC3"));

@@ -105,6 +105,9 @@ struct ListenerStats {
   uint64_t frames_committed = 0;  // frames published to a mailbox
   uint64_t frames_dropped = 0;    // published frames overwritten before anyone read them
   std::string last_error;         // the latest parse error, for diagnostics
+  std::string last_refused_sender;  // address of the latest unknown sender ("" = none yet)
+  int64_t last_refused_us = 0;      // steady clock, when it was refused
+  std::vector<std::string> bound_avatars;  // avatars of the `senders` bindings, in their order
   struct Sender {
     std::string address;  // IP address (state is kept per address and avatar)
     std::string avatar;   // the avatar this state feeds

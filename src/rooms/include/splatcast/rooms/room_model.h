@@ -148,7 +148,11 @@ struct SessionInfo {
   SessionId id = 0;
   std::string room;
   uint32_t last_ack = 0;
+  int64_t rtt_us = 0;  // as the client last reported it (Ping.last_rtt_us), 0 = none
 };
+
+// Reported round trips above this are ignored (a client's clock jump, or nonsense).
+inline constexpr int64_t kMaxReportedRttUs = 60'000'000;
 
 class RoomModel {
  public:
@@ -172,6 +176,8 @@ class RoomModel {
   void Unsubscribe(SessionId id, uint32_t stream_id);
   bool IsSubscribed(SessionId id, uint32_t stream_id) const;
   void Ack(SessionId id, uint32_t frame_id);
+  // The round trip the client measured on its last Ping/Pong; negative or > 60 s is ignored.
+  void ReportRtt(SessionId id, int64_t rtt_us);
 
   // ---- avatars
   // The avatar id when it is in the session's room; else refuses with kUnknownAvatar.
