@@ -1,66 +1,99 @@
 #!/usr/bin/env bash
-# The mapper experiments on the synthetic benchmark (issue 3, item 9), end to end, and the one
-# generator of docs/results.md. Not part of `make test`.
+# The mapper experiments on the synthetic benchmark, end to end from an empty work folder, and
+# the one generator of docs/results.md (issues 3 and 18). Nothing is reused: every output is
+# made by this run, and the header stamps the commit and the command.
 #
 #   scripts/experiments.sh [BUILD_DIR] [WORK_DIR]
 #
-# Environment: FRAMES (per subject, default 1200 = 40 s at 30 fps), JOBS (parallel subject
-# generation, default 2), EPOCHS (MLP maximum epochs, default 100), RESULTS (output Markdown,
-# default docs/results.md), REUSE=1 (keep outputs already in WORK_DIR and only redo what is
-# missing, e.g. to regenerate the Markdown), XFRAMES / XSIZE (frames and image side of the
-# cross-identity renders, default 300 / 256), LLF (the real recording driving the avatar).
-# About 15 minutes on two busy cores, 5 on idle ones (cross-identity: about 2 more).
+# Environment (defaults are the configuration docs/results.md states):
+#   FRAMES    frames per subject (1200 = 40 s at 30 fps)
+#   SUBJECTS  number of subjects (9, like the paper); generalisation trains on the first 2/3
+#   EPOCHS    MLP maximum epochs (100)
+#   ALPHAS    RR / RR+ER alpha sweep values (Eq. 2's 1/T convention)
+#   LAMBDAS   RR+ER lambda sweep values
+#   CROSS     1: cross-identity renders (ISI / ITF), 0: skip them (default 1)
+#   XFRAMES / XSIZE   frames and image side of those renders (150 / 128)
+#   LLF       a real Live Link Face recording to drive the avatar with (if present)
+#   JOBS      parallel subject generation (2)
+#   RESULTS   output Markdown (docs/results.md); CI_SECTION=1 appends the CI-sized tables
+#             (scripts/experiments_ci.sh) so that `make test` can check them
+# Full run: about 10 minutes on two busy cores. CI-sized run: scripts/experiments_ci.sh.
 set -euo pipefail
 BUILD=${1:-build}
 WORK=${2:-$BUILD/experiments}
 FRAMES=${FRAMES:-1200}
-JOBS=${JOBS:-2}
+SUBJECTS=${SUBJECTS:-9}
 EPOCHS=${EPOCHS:-100}
+ALPHAS=${ALPHAS:-"1 0.1 0.01 0.001 0.0001"}
+LAMBDAS=${LAMBDAS:-"0.01 0.1 1 10 100"}
+CROSS=${CROSS:-1}
+XFRAMES=${XFRAMES:-150}
+XSIZE=${XSIZE:-128}
+JOBS=${JOBS:-2}
 RESULTS=${RESULTS:-docs/results.md}
-REUSE=${REUSE:-0}
-have() { [ "$REUSE" = 1 ] && [ -e "$1" ]; }
-BIN="$BUILD/tools/splatcast"
+CI_SECTION=${CI_SECTION:-1}
+HERE=$(cd "$(dirname "$0")" && pwd)
+LLF=${LLF:-$HERE/../../shared/data/livelinkface/alex_rom_3.csv}
+BIN=${SPLATCAST_BIN:-$BUILD/tools/splatcast}
 S="$BIN -q --log-level warn"
+[ -x "$BIN" ] || { echo "no splatcast binary at $BIN (build the 'splatcast' target)" >&2; exit 1; }
+[ "$SUBJECTS" -ge 3 ] || { echo "SUBJECTS must be >= 3" >&2; exit 1; }
+# A fresh work folder: no output of an earlier run (or commit) can leak into this one.
+rm -rf "$WORK"
 mkdir -p "$WORK"
 t0=$(date +%s)
+commit=$(git -C "$HERE/.." rev-parse --short HEAD 2>/dev/null || echo unknown)
+if [ -n "$(git -C "$HERE/.." status --porcelain --untracked-files=no -- src tools scripts/experiments.sh scripts/experiments_ci.sh 2>/dev/null)" ]; then
+  commit="$commit (with uncommitted changes in src/, tools/ or the experiment scripts)"
+fi
+cmdline="FRAMES=$FRAMES SUBJECTS=$SUBJECTS EPOCHS=$EPOCHS CROSS=$CROSS XFRAMES=$XFRAMES XSIZE=$XSIZE scripts/experiments.sh"
+ntrain=$((SUBJECTS * 2 / 3))
+subjects() { for i in $(seq "$1" "$2"); do printf '%s ' "$WORK/subject_$i.npz"; done; }
+TRAIN=$(subjects 1 "$ntrain")
+TEST=$(subjects $((ntrain + 1)) "$SUBJECTS")
+ALL=$(subjects 1 "$SUBJECTS")
+EV="$S eval --flame $WORK/model.npz --prior $WORK/prior.npz --epochs $EPOCHS --no-timing"
 
 echo "== model, reference meshes, W_ER prior" >&2
-have "$WORK/model.txt" || $S synth model --out "$WORK/model.npz" --seed 0 > "$WORK/model.txt"
-have "$WORK/refmeshes/neutral.obj" ||
-  $S synth refmeshes --model "$WORK/model.npz" --out "$WORK/refmeshes" > /dev/null
-have "$WORK/fit_prior.txt" || $S fit-prior --model "$WORK/model.npz" --meshes "$WORK/refmeshes" \
-  --out "$WORK/prior.npz" > "$WORK/fit_prior.txt"
+$S synth model --out "$WORK/model.npz" --seed 0 | sed 's/ in [0-9.]* ms//; s/ ([0-9]* ms)//' > "$WORK/model.txt"
+$S synth refmeshes --model "$WORK/model.npz" --out "$WORK/refmeshes" > /dev/null
+$S fit-prior --model "$WORK/model.npz" --meshes "$WORK/refmeshes" --out "$WORK/prior.npz" > "$WORK/fit_prior.txt"
 
-echo "== 9 synthetic subjects, $FRAMES frames each" >&2
-have "$WORK/subject_9.npz" || seq 1 9 | xargs -P "$JOBS" -I{} $S synth pairs \
-  --model "$WORK/model.npz" --seed {} --frames "$FRAMES" --out "$WORK/subject_{}.npz" > /dev/null
-subjects() { for i in "$@"; do printf '%s ' "$WORK/subject_$i.npz"; done; }
+echo "== $SUBJECTS synthetic subjects, $FRAMES frames each" >&2
+seq 1 "$SUBJECTS" | xargs -P "$JOBS" -I{} $S synth pairs --model "$WORK/model.npz" --seed {} \
+  --frames "$FRAMES" --out "$WORK/subject_{}.npz" > /dev/null
 
 echo "== self-reenactment (90/10 per subject)" >&2
-have "$WORK/self.md" || $S eval --flame "$WORK/model.npz" --prior "$WORK/prior.npz" --data $(subjects 1 2 3 4 5 6 7 8 9) \
-  --split 0.9 --epochs "$EPOCHS" --markdown "$WORK/self.md" --report "$WORK/self.html" \
+$S eval --flame "$WORK/model.npz" --prior "$WORK/prior.npz" --epochs "$EPOCHS" --data $ALL \
+  --split 0.9 --markdown "$WORK/self_timed.md" --report "$WORK/self.html" \
   --title "Self-reenactment" > "$WORK/self.txt"
+# The table without its two timing columns (those change from run to run), and the timings apart.
+untime() { awk -F'|' 'BEGIN{OFS="|"} {s=""; for(i=1;i<=NF;i++){ if(i==12||i==13) continue; s=s (s==""&&i==1?"":"|") $i } print s}' "$1"; }
+untime "$WORK/self_timed.md" > "$WORK/self.md"
+awk -F'|' 'NR>2 && $12 != "" {printf "| %s | %s | %s |\n", $2, $12, $13}' "$WORK/self_timed.md" | sed 's/  */ /g' > "$WORK/timing.md"
 
-echo "== subject generalisation (train 1-6, test 7-9)" >&2
-have "$WORK/general.md" || $S eval --flame "$WORK/model.npz" --prior "$WORK/prior.npz" --train $(subjects 1 2 3 4 5 6) \
-  --test $(subjects 7 8 9) --epochs "$EPOCHS" --markdown "$WORK/general.md" \
-  --report "$WORK/general.html" --title "Subject generalisation" > "$WORK/general.txt"
+echo "== subject generalisation (train 1-$ntrain, test $((ntrain + 1))-$SUBJECTS)" >&2
+$EV --train $TRAIN --test $TEST --markdown "$WORK/general.md" --report "$WORK/general.html" \
+  --title "Subject generalisation" > "$WORK/general.txt"
+
+echo "== alpha sweep (RR and RR+ER, generalisation)" >&2
+ttrain=$((ntrain * FRAMES))
+: > "$WORK/alpha.md"
+for al in $ALPHAS; do
+  $EV --train $TRAIN --test $TEST --methods rr,rr+er --alpha "$al" --markdown "$WORK/alpha_$al.md" > /dev/null
+  grep '^| RR' "$WORK/alpha_$al.md" | sed "s/^| RR+ER (lambda=1) |/| RR+ER, alpha=$al (sklearn alpha=$(awk "BEGIN{printf \"%g\", $al*$ttrain}")) |/; s/^| RR |/| RR, alpha=$al (sklearn alpha=$(awk "BEGIN{printf \"%g\", $al*$ttrain}")) |/" >> "$WORK/alpha.md"
+done
 
 echo "== lambda sweep (RR+ER, generalisation)" >&2
 : > "$WORK/lambda.md"
-for l in 0.01 0.1 1 10 100; do
-  have "$WORK/lambda_$l.md" || $S eval --flame "$WORK/model.npz" --prior "$WORK/prior.npz" \
-    --train $(subjects 1 2 3 4 5 6) --test $(subjects 7 8 9) --methods rr+er --lambda "$l" \
-    --markdown "$WORK/lambda_$l.md" > /dev/null
-  tail -n 1 "$WORK/lambda_$l.md" >> "$WORK/lambda.md"
+for l in $LAMBDAS; do
+  $EV --train $TRAIN --test $TEST --methods rr+er --lambda "$l" --markdown "$WORK/lambda_$l.md" > /dev/null
+  grep '^| RR+ER' "$WORK/lambda_$l.md" >> "$WORK/lambda.md"
 done
-echo "== cross-identity: subject 2's avatar driven by subject 1 and by a real recording" >&2
-# Subject 2's avatar: the demo avatar bound to the procedural head, with subject 2's identity.
-XFRAMES=${XFRAMES:-300}
-XSIZE=${XSIZE:-256}
-LLF=${LLF:-$(dirname "$0")/../../shared/data/livelinkface/alex_rom_3.csv}
+
 x0=$(date +%s)
-if ! have "$WORK/avatar_s2/flame_param.npz"; then
+if [ "$CROSS" = 1 ]; then
+  echo "== cross-identity: subject 2's avatar driven by subject 1 and by a real recording" >&2
   $S synth avatar --model "$WORK/model.npz" --out "$WORK/avatar_s2" --gaussians 100000 > /dev/null
   /usr/bin/python3 - "$WORK/avatar_s2/flame_param.npz" "$WORK/subject_2.npz" <<'PY'
 import sys
@@ -72,146 +105,129 @@ p["shape"] = np.zeros_like(p["shape"])
 p["shape"][: s.size] = s
 np.savez(avatar, **p)
 PY
-fi
-XARGS="--flame $WORK/model.npz --prior $WORK/prior.npz --train $WORK/subject_2.npz \
-  --avatar $WORK/avatar_s2 --render-frames $XFRAMES --render-size $XSIZE --epochs $EPOCHS"
-have "$WORK/cross_s1.md" || nice -n 10 $S eval $XARGS --drive "$WORK/subject_1.npz" \
-  --markdown "$WORK/cross_s1.md" --title "Cross-identity: subject 1 drives subject 2" > "$WORK/cross_s1.txt"
-if [ -f "$LLF" ]; then
-  have "$WORK/cross_llf.md" || nice -n 10 $S eval $XARGS --drive "$LLF" \
-    --markdown "$WORK/cross_llf.md" --title "Cross-identity: a real recording drives subject 2" \
-    > "$WORK/cross_llf.txt"
+  XARGS="--flame $WORK/model.npz --prior $WORK/prior.npz --train $WORK/subject_2.npz \
+    --avatar $WORK/avatar_s2 --render-frames $XFRAMES --render-size $XSIZE --epochs $EPOCHS"
+  nice -n 10 $S eval $XARGS --drive "$WORK/subject_1.npz" --markdown "$WORK/cross_s1_timed.md" \
+    --title "Cross-identity: subject 1 drives subject 2" > "$WORK/cross_s1.txt"
+  if [ -f "$LLF" ]; then
+    nice -n 10 $S eval $XARGS --drive "$LLF" --markdown "$WORK/cross_llf_timed.md" \
+      --title "Cross-identity: a real recording drives subject 2" > "$WORK/cross_llf.txt"
+  fi
+  # Drop the timing columns (train ms, predict frames/s: fields 8 and 9).
+  for f in "$WORK"/cross_*_timed.md; do
+    awk -F'|' 'BEGIN{OFS="|"} {s=""; for(i=1;i<=NF;i++){ if(i==8||i==9) continue; s=s (s==""&&i==1?"":"|") $i } print s}' "$f" > "${f%_timed.md}.md"
+  done
 fi
 x1=$(date +%s)
-if [ "$REUSE" = 1 ] && [ -f "$WORK/cross_runtime.txt" ] && [ "$((x1 - x0))" -lt 5 ]; then
-  xelapsed=$(cat "$WORK/cross_runtime.txt")
-else
-  xelapsed=$((x1 - x0))
-  echo "$xelapsed" > "$WORK/cross_runtime.txt"
-fi
-renderer=$(tail -n 1 "$WORK/cross_s1.txt" | sed 's/.*, //')
 
+if [ "$CI_SECTION" = 1 ]; then
+  echo "== CI-sized configuration (scripts/experiments_ci.sh)" >&2
+  SPLATCAST_BIN="$BIN" "$HERE/experiments_ci.sh" run "$WORK/ci" > "$WORK/ci_tables.md"
+fi
 t1=$(date +%s)
-# With REUSE=1 nothing may have run; report the wall time of the last full run instead.
-if [ "$REUSE" = 1 ] && [ -f "$WORK/runtime.txt" ]; then
-  elapsed=$(cat "$WORK/runtime.txt")
-else
-  elapsed=$((t1 - t0))
-  echo "$elapsed" > "$WORK/runtime.txt"
-fi
 
-header=$(head -n 2 "$WORK/self.md")
+header=$(head -n 2 "$WORK/general.md")
 {
   echo "# Mapper results on the synthetic benchmark"
   echo
-  echo "Generated by \`scripts/experiments.sh\` (do not edit by hand) on $(date -u +%Y-%m-%d) at commit"
-  echo "\`$(git rev-parse --short HEAD 2>/dev/null || echo unknown)\`, in ${elapsed} s (wall, shared machine) on $(nproc) cores."
-  if [ "$REUSE" = 1 ]; then
-    echo "Run with REUSE=1: outputs that already existed in the work folder were not recomputed"
-    echo "(the wall time is that of the last full run)."
-  fi
-  echo "Metric definitions: [metrics.md](metrics.md). Benchmark construction:"
+  echo "Generated by \`$cmdline\` (do not edit by hand) at commit \`$commit\` on"
+  echo "$(date -u +%Y-%m-%d), from an empty work folder, in $((t1 - t0)) s (wall, shared machine, $(nproc) cores)."
+  echo "Every table below comes from this run; rerunning the command at this commit gives the same"
+  echo "tables (same seeds; timings are kept out of the tables except the one marked as such)."
+  echo "Metric definitions and their sources: [metrics.md](metrics.md). Benchmark construction:"
   echo "\`src/dataset/include/splatcast/dataset/synthetic.h\`."
   echo
   echo "## Setup"
   echo
   echo "- Procedural FLAME-format head (\`splatcast synth model --seed 0\`): $(head -n 1 "$WORK/model.txt" | sed 's/^wrote [^:]*: //')"
   echo "- W_ER: \`splatcast fit-prior\` on the generic performer's neutral + 51 reference meshes"
-  echo "  (\`splatcast synth refmeshes\`): $(sed 's/^W_ER[^;]*; //' "$WORK/fit_prior.txt")"
-  echo "- 9 subjects (\`splatcast synth pairs --seed 1..9 --frames $FRAMES\`, 30 fps): generated ARKit"
+  echo "  (\`splatcast synth refmeshes\`): $(sed 's/^W_ER[^;]*; //' "$WORK/fit_prior.txt")."
+  echo "  **These reference meshes come from the same generic fields that generate the subjects**, so"
+  echo "  the prior is close to an oracle on this benchmark (see \"Where this differs from the paper\")."
+  echo "- $SUBJECTS subjects (\`splatcast synth pairs --seed 1..$SUBJECTS --frames $FRAMES\`, 30 fps): generated ARKit"
   echo "  input with cross-talk, per-subject gains/bias and jitter; each subject's own identity and"
   echo "  blendshape style; pseudo ground truth tracked by least squares (expression + jaw) with noise."
-  echo "- Methods: RR (alpha = 0.1), RR+ER (alpha = 0.1, lambda = 1), KNN (k = 3), MLP with 32 / 64"
-  echo "  hidden ReLU units (Adam, seed 0, early stopping, at most $EPOCHS epochs), and W_ER alone."
-  echo "- Lower is better for MVE, mean VE, FDD, parameter errors and disentanglement; MSI is best near 1."
+  echo "- Methods, with the paper's fixed hyper-parameters: RR (alpha = 0.1), RR+ER (alpha = 0.1,"
+  echo "  lambda = 1), both with Eq. 2's 1/T scaling; KNN (k = 3); the MLP as the paper specifies"
+  echo "  (one network, hidden layers 32 -> 64, ReLU; Adam, seed 0, early stopping, at most $EPOCHS epochs);"
+  echo "  and W_ER alone."
+  echo "- Lower is better for MVE, mean VE, FDD-abs, parameter errors and disentanglement; FDD is"
+  echo "  signed (> 0: too little upper-face motion); MSI is higher = smoother (printed in units of"
+  echo "  1e-4 s^4/mm^2; compare it with the ground truth row, because still faces score high); accel"
+  echo "  ratio is best near 1."
   echo
   echo "## Self-reenactment (train on the first 90 % of each subject, test on the last 10 %)"
   echo
-  echo "One model per subject; metrics are frame-weighted means over the 9 subjects."
+  echo "One model per subject; metrics are frame-weighted means over the $SUBJECTS subjects."
   echo
   cat "$WORK/self.md"
   echo
-  echo "## Subject generalisation (train on subjects 1-6 concatenated, test on 7-9)"
+  echo "## Subject generalisation (train on subjects 1-$ntrain concatenated, test on $((ntrain + 1))-$SUBJECTS)"
   echo
   cat "$WORK/general.md"
   echo
-  echo "## RR+ER: effect of lambda (generalisation protocol)"
+  echo "## Alpha sweep (generalisation protocol)"
+  echo
+  echo "Eq. 2 divides X'X by T, so its alpha = 0.1 is a much stronger ridge than scikit-learn's"
+  echo "\`Ridge(alpha)\` on the same data: the equivalent scikit-learn alpha is alpha x T"
+  echo "(T = $ttrain training frames here), shown in each row."
+  echo
+  echo "$header"
+  cat "$WORK/alpha.md"
+  echo
+  echo "## RR+ER: effect of lambda (generalisation protocol, alpha = 0.1)"
   echo
   echo "$header"
   cat "$WORK/lambda.md"
   echo
-  echo "## Cross-identity reenactment (Table-2 style: image stability, no ground truth)"
-  echo
-  echo "Subject 2's avatar (the 100k-Gaussian demo avatar with subject 2's FLAME identity) is"
-  echo "driven by another person's ARKit sequence through mappers trained on all 1200 frames of"
-  echo "subject 2's pairs. There is no ground truth mesh for such a pairing, so only the rendered"
-  echo "frames are scored: ISI = mean SSIM and ITF = mean PSNR of adjacent frames (higher = steadier;"
-  echo "definitions in [metrics.md](metrics.md)), over the first $XFRAMES frames of the driver, rendered"
-  echo "at ${XSIZE}x${XSIZE} from the front (CPU renderer, $renderer) with expression and jaw only"
-  echo "(head pose and eyes fixed, so only the mapping moves the image). \"mean |expr|\" is the mean"
-  echo "L2 norm of the predicted expression code: ISI and ITF reward stillness, so read them beside"
-  echo "how much the face moves at all. Both runs together: ${xelapsed} s wall (nice'd, shared machine)."
-  echo
-  echo "### Driver: subject 1's ARKit sequence (synthetic, 30 fps, frames 0-$((XFRAMES - 1)))"
-  echo
-  cat "$WORK/cross_s1.md"
-  if [ -f "$WORK/cross_llf.md" ]; then
+  if [ "$CROSS" = 1 ]; then
+    renderer=$(tail -n 1 "$WORK/cross_s1.txt" | sed 's/.*, //')
+    echo "## Cross-identity reenactment (Table-2 style: image stability, no ground truth)"
     echo
-    echo "### Driver: a real Live Link Face recording (\`$(basename "$LLF")\`, 60 fps, frames 0-$((XFRAMES - 1)))"
+    echo "Subject 2's avatar (the 100k-Gaussian demo avatar with subject 2's FLAME identity) is"
+    echo "driven by another person's ARKit sequence through mappers trained on all $FRAMES frames of"
+    echo "subject 2's pairs. Only the rendered frames are scored: ISI = mean SSIM and ITF = mean PSNR"
+    echo "of adjacent frames over the pairs that differ (identical pairs are excluded from ITF and"
+    echo "counted in \"identical pairs\"), first $XFRAMES frames of the driver, ${XSIZE}x${XSIZE} from the front"
+    echo "(CPU renderer, $renderer), expression and jaw only. \"mean |expr|\" is the mean L2 norm of the"
+    echo "predicted expression code: ISI and ITF reward stillness, so read them beside it."
+    echo "Both runs: $((x1 - x0)) s wall (nice'd)."
     echo
-    cat "$WORK/cross_llf.md"
+    echo "### Driver: subject 1's ARKit sequence (synthetic, 30 fps)"
+    echo
+    cat "$WORK/cross_s1.md"
+    if [ -f "$WORK/cross_llf.md" ]; then
+      echo
+      echo "### Driver: a real Live Link Face recording (\`$(basename "$LLF")\`, 60 fps)"
+      echo
+      cat "$WORK/cross_llf.md"
+    fi
+    echo
+  else
+    echo "## Cross-identity reenactment"
+    echo
+    echo "Not run in this configuration (CROSS=0)."
+    echo
   fi
+  echo "## Timing (self-reenactment; varies from run to run, not reproducible)"
   echo
-  echo "Written from the run of 2026-12-13 (XFRAMES=300, XSIZE=256; check after a rerun):"
+  echo "| Method | train (ms) | predict (frames/s) |"
+  echo "|---|---|---|"
+  cat "$WORK/timing.md"
   echo
-  echo "- **RR looks steadiest, because it barely moves**: it has the smallest expression code"
-  echo "  (it under-animates, as its MSI in the tables above shows), and a still face scores"
-  echo "  ISI = 1, ITF = 100 dB. Stability is only comparable between methods that animate alike."
-  echo "- Among the methods that animate at full scale (RR+ER, MLPs, W_ER), RR+ER is the steadiest"
-  echo "  with the synthetic driver (ISI 0.9960 vs 0.9954-0.9957, ITF 46.3 vs 45.6-46.3 dB) and on"
-  echo "  a par with the MLPs on the real recording, while moving less than the MLPs; the"
-  echo "  differences are small: adjacent frames of a 30 or 60 fps take are nearly identical."
-  echo "- **KNN** has the best ITF and the worst ISI: its output is piecewise constant (runs of"
-  echo "  identical frames, each pair counted as 100 dB) with jumps between neighbours, which SSIM"
-  echo "  sees. ITF's mean is dominated by such exact repeats; read it with ISI."
-  echo "- The real recording (60 fps, so half the motion between frames) is steadier for every"
-  echo "  method than the 30 fps synthetic driver."
-  echo
-  echo "## Reading the tables"
-  echo
-  echo "The tables above are the only numbers; the notes below were written from the run of"
-  echo "2026-12-13 and describe its pattern (check them against the tables after a rerun)."
-  echo
-  echo "- **RR+ER vs RR.** The prior roughly halves RR's mesh error (MVE and mean VE) in both"
-  echo "  protocols and brings the jaw error from about 2 degrees to under 1. With the issue's"
-  echo "  objective, alpha = 0.1 acts on X'X/T, whose entries are small for ARKit weights in [0, 1],"
-  echo "  so plain RR shrinks hard: it under-animates (MSI well below 1, i.e. smoother and smaller"
-  echo "  motion than the ground truth). The ER term replaces that shrinkage towards 0 by shrinkage"
-  echo "  towards W_ER, which has the right scale."
-  echo "- **Disentanglement.** Under a single-blendshape input, RR, KNN and both MLPs put about 70 %"
-  echo "  of the vertex motion outside the blendshape's own region: the ARKit input has cross-talk"
-  echo "  (blink leaks into eyeLookDown, jawOpen into mouthLowerDown, left into right, ...), and"
-  echo "  regressions learn to use any correlated channel. RR+ER keeps responses local (about 0.17),"
-  echo "  W_ER alone is almost perfectly local (0.01) by construction."
-  echo "- **MLPs** are competitive in self-reenactment (MLP-64 ties RR+ER on MVE and has the best"
-  echo "  FDD and expression RMSE) but lose more when tested on unseen subjects, and are jittery"
-  echo "  there (MSI about 1.3). They cost seconds to train instead of milliseconds."
-  echo "- **KNN** is the worst on mesh error with RR, the most jittery (highest MSI: it jumps between"
-  echo "  neighbours) and by far the slowest to predict."
-  echo "- **W_ER alone** is a strong baseline on this benchmark because the synthetic subjects are"
-  echo "  perturbations of the same generic fields the prior is fitted to; it has among the worst FDD"
-  echo "  and expression RMSE, since it knows nothing of each subject's gains and style. Real subjects"
-  echo "  differ from hand-made reference meshes more than our subjects differ from theirs, so"
-  echo "  expect the gap between W_ER alone and RR+ER to be larger on real data."
-  echo "- Parameter errors and mesh errors rank methods differently: weakly observed expression"
-  echo "  components cost RMSE but little geometry, which is why the paper's metrics are mesh-based."
-  echo
-  echo "Not measured here: real NeRSemble + VHAP pairs (not available). \`splatcast synth pairs"
-  echo "--arkit file.csv\` builds a subject driven by a real Live Link Face take (not part of this"
-  echo "run, to keep it short). \`splatcast eval --avatar DIR\` also adds ISI / ITF columns to the"
-  echo "self-reenactment and generalisation tables (not used above, to keep the run short)."
+  cat "$HERE/experiments_notes.md"
+  if [ "$CI_SECTION" = 1 ]; then
+    echo
+    echo "## CI-sized configuration (checked by \`make test\`)"
+    echo
+    echo "\`scripts/experiments_ci.sh run\` (3 subjects x 150 frames, MLP at most 20 epochs); the ctest"
+    echo "entry \`MapperExperiments.CiTablesMatchResultsMd\` reruns it and compares its numbers with the"
+    echo "tables below (within the tolerances stated in that script)."
+    echo
+    cat "$WORK/ci_tables.md"
+  fi
   echo
   echo "HTML reports with the W heatmaps and per-frame error plots are written to"
   echo "\`$WORK/self.html\` and \`$WORK/general.html\`."
 } > "$RESULTS"
-echo "wrote $RESULTS (${elapsed} s)" >&2
+echo "wrote $RESULTS ($((t1 - t0)) s)" >&2
