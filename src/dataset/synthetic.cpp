@@ -67,6 +67,53 @@ std::array<float, 3> AxisAngle(double pitch, double yaw) {
   return {float(v.x()), float(v.y()), float(v.z())};
 }
 
+// A performer's way of performing every blendshape: gains, a power law, and its own displacement
+// field per blendshape (the model's field, spatially modulated, rotated, with some of the most
+// overlapping neighbour dragged along). Draws from `rng` in a fixed order.
+struct Style {
+  Eigen::VectorXd gain, gamma, jaw_gain;
+  Eigen::MatrixXd personal;  // 3V x 51
+};
+
+Style MakeStyle(const flame::FlameModel& model, const ArkitTruth& truth, double st,
+                std::mt19937_64& rng) {
+  const Eigen::Index vf = truth.fields.rows() / 3;
+  const int v = model.NumVertices();
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> n(0, 1);
+  auto uni = [&](double lo, double hi) { return lo + (hi - lo) * u(rng); };
+  Style s;
+  s.gain.resize(kB);
+  s.gamma.resize(kB);
+  s.jaw_gain.resize(kB);
+  Eigen::MatrixXd personal = Eigen::MatrixXd::Zero(3 * v, kB);
+  for (int b = 0; b < kB; ++b) {
+    s.gain(b) = 1 + st * uni(-0.3, 0.3);
+    s.gamma(b) = std::exp(st * uni(-0.25, 0.25));
+    s.jaw_gain(b) = 1 + st * uni(-0.2, 0.2);
+    Eigen::Vector3d k(n(rng), n(rng), n(rng));
+    k *= 2 * std::numbers::pi / uni(0.04, 0.1) / k.norm();
+    const double phase = uni(0, 2 * std::numbers::pi);
+    Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(st * uni(0, 12) * std::numbers::pi / 180, axis.normalized()).toRotationMatrix();
+    for (Eigen::Index i = 0; i < vf; ++i) {
+      const Eigen::Vector3d p = model.v_template.segment<3>(3 * i).cast<double>();
+      const double m = 1 + st * 0.35 * std::sin(k.dot(p) + phase);
+      personal.block<3, 1>(3 * i, b) = rot * (m * truth.fields.block<3, 1>(3 * i, b).cast<double>());
+    }
+  }
+  // Each blendshape drags some of the neighbour whose region overlaps it most.
+  Eigen::MatrixXd overlap = truth.regions.cast<double>().transpose() * truth.regions.cast<double>();
+  s.personal = personal;
+  for (int b = 0; b < kB; ++b) {
+    overlap(b, b) = -1;
+    Eigen::Index nb = 0;
+    overlap.row(b).maxCoeff(&nb);
+    if (overlap(b, nb) > 0) s.personal.col(b) += st * uni(0.05, 0.2) * personal.col(nb);
+  }
+  return s;
+}
+
 }  // namespace
 
 Result<ArkitTruth> ArkitTruthFromModel(const flame::FlameModel& model) {
@@ -314,37 +361,13 @@ Result<PairedDataset> GenerateSubject(const flame::FlameModel& model, const Arki
 
   // The subject's style.
   auto rng = Rng(o.seed, 4);
-  std::uniform_real_distribution<double> u(0, 1);
   std::normal_distribution<double> n(0, 1);
-  auto uni = [&](double lo, double hi) { return lo + (hi - lo) * u(rng); };
+  Style style = MakeStyle(model, truth, o.style, rng);
+  const Eigen::VectorXd& gain = style.gain;
+  const Eigen::VectorXd& gamma = style.gamma;
+  const Eigen::VectorXd& jaw_gain = style.jaw_gain;
+  const Eigen::MatrixXd& personal = style.personal;
   const double st = o.style;
-  Eigen::VectorXd gain(kB), gamma(kB), jaw_gain(kB);
-  Eigen::MatrixXd personal = Eigen::MatrixXd::Zero(3 * v, kB);
-  for (int b = 0; b < kB; ++b) {
-    gain(b) = 1 + st * uni(-0.3, 0.3);
-    gamma(b) = std::exp(st * uni(-0.25, 0.25));
-    jaw_gain(b) = 1 + st * uni(-0.2, 0.2);
-    Eigen::Vector3d k(n(rng), n(rng), n(rng));
-    k *= 2 * std::numbers::pi / uni(0.04, 0.1) / k.norm();
-    const double phase = uni(0, 2 * std::numbers::pi);
-    Eigen::Vector3d axis(n(rng), n(rng), n(rng));
-    const Eigen::Matrix3d rot = Eigen::AngleAxisd(st * uni(0, 12) * std::numbers::pi / 180, axis.normalized()).toRotationMatrix();
-    for (Eigen::Index i = 0; i < vf; ++i) {
-      const Eigen::Vector3d p = model.v_template.segment<3>(3 * i).cast<double>();
-      const double m = 1 + st * 0.35 * std::sin(k.dot(p) + phase);
-      personal.block<3, 1>(3 * i, b) = rot * (m * truth.fields.block<3, 1>(3 * i, b).cast<double>());
-    }
-  }
-  // Each blendshape drags some of the neighbour whose region overlaps it most.
-  Eigen::MatrixXd overlap = truth.regions.cast<double>().transpose() * truth.regions.cast<double>();
-  Eigen::MatrixXd dragged = personal;
-  for (int b = 0; b < kB; ++b) {
-    overlap(b, b) = -1;
-    Eigen::Index nb = 0;
-    overlap.row(b).maxCoeff(&nb);
-    if (overlap(b, nb) > 0) dragged.col(b) += st * uni(0.05, 0.2) * personal.col(nb);
-  }
-  personal = dragged;
   struct Pair {
     int i, j;
     double k;
@@ -421,6 +444,31 @@ Result<ReferenceMeshes> GenericReferenceMeshes(const flame::FlameModel& model, c
     Eigen::VectorXd shaped = base;
     shaped.head(3 * vf) += truth.fields.col(b).cast<double>();
     Eigen::VectorXd mesh = fitter.PoseJaw(shaped, truth.jaw.row(b).transpose().cast<double>());
+    r.blendshapes.emplace_back(mesh.data(), mesh.data() + 3 * vf);
+  }
+  return r;
+}
+
+Result<ReferenceMeshes> PerformerReferenceMeshes(const flame::FlameModel& model,
+                                                 const ArkitTruth& truth, uint64_t performer,
+                                                 double style) {
+  if (!(style >= 0) || !std::isfinite(style)) {
+    return MakeError(ErrorCode::kInvalidArgument, fmt::format("style must be >= 0, got {}", style));
+  }
+  const Eigen::Index vf = truth.fields.rows() / 3;
+  // The performer's own stream (purpose 7), so it never repeats a subject's style draws.
+  auto rng = Rng(performer, 7);
+  const Style st = MakeStyle(model, truth, style, rng);
+  SPLATCAST_ASSIGN_OR_RETURN(auto fitter, mapper::ExpressionJawFitter::Create(model, {}, {}));
+  const Eigen::VectorXd& base = fitter.IdentityVertices();
+  ReferenceMeshes r;
+  r.neutral.assign(base.data(), base.data() + 3 * vf);
+  for (int b = 0; b < kB; ++b) {
+    // Blendshape b at weight 1, performed the performer's way (gain^1 = gain for any power law).
+    Eigen::VectorXd shaped = base;
+    shaped.head(3 * vf) += st.gain(b) * st.personal.col(b).head(3 * vf);
+    const Eigen::Vector3d jaw = st.jaw_gain(b) * truth.jaw.row(b).transpose().cast<double>();
+    Eigen::VectorXd mesh = fitter.PoseJaw(shaped, jaw);
     r.blendshapes.emplace_back(mesh.data(), mesh.data() + 3 * vf);
   }
   return r;

@@ -924,6 +924,8 @@ void RegisterSynthPairs(CLI::App& app) {
 void RegisterSynthRefmeshes(CLI::App& app) {
   struct Args {
     std::string model, out;
+    uint64_t performer = 0;
+    double style = 1.0;
   };
   auto a = std::make_shared<Args>();
   auto* sub = SynthGroup(app)->add_subcommand(
@@ -931,12 +933,21 @@ void RegisterSynthRefmeshes(CLI::App& app) {
                    "blendshapes as OBJ files (the input of `splatcast fit-prior`)");
   sub->add_option("--model", a->model, "procedural head .npz (`splatcast synth model`)")->required();
   sub->add_option("--out", a->out, "folder to write")->required();
+  sub->add_option("--performer", a->performer,
+                  "0: the generic fields that also generate the subjects (a near-oracle prior); "
+                  "N > 0: another performer with its own style of every blendshape (seed N), "
+                  "independent of the subjects")
+      ->capture_default_str();
+  sub->add_option("--style", a->style, "with --performer N: scale of that performer's deviations")
+      ->capture_default_str();
   SetAction(sub, [a] {
     auto model = flame::LoadFlameModel(a->model);
     if (!model) return Fail(model.error().ToString());
     auto truth = dataset::ArkitTruthFromModel(*model);
     if (!truth) return Fail(truth.error().ToString());
-    auto meshes = dataset::GenericReferenceMeshes(*model, *truth);
+    auto meshes = a->performer == 0
+                      ? dataset::GenericReferenceMeshes(*model, *truth)
+                      : dataset::PerformerReferenceMeshes(*model, *truth, a->performer, a->style);
     if (!meshes) return Fail(meshes.error().ToString());
     if (auto s = dataset::WriteReferenceMeshes(a->out, *model, *meshes); !s) return Fail(s.error().ToString());
     std::printf("wrote neutral.obj + 51 blendshapes (%zu vertices) to %s\n", meshes->neutral.size() / 3,

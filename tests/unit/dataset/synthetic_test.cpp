@@ -130,3 +130,38 @@ TEST(SyntheticTest, SubjectsDifferAndRecordingsDrive) {
 
 }  // namespace
 }  // namespace splatcast::dataset
+
+namespace splatcast::dataset {
+namespace {
+
+TEST(SyntheticTest, AnotherPerformersReferenceMeshesAreNoOracle) {
+  // Performer 0 is the generic performer (W_ER = the generating coefficients exactly); another
+  // performer's meshes give a prior that is off by its own style, deterministic per seed, and
+  // style 0 falls back to the generic fields.
+  Fixture f;
+  auto fitter = mapper::ExpressionJawFitter::Create(f.model, {}, {});
+  ASSERT_TRUE(fitter.has_value());
+  Eigen::MatrixXd want(51, 15);
+  want << f.coeffs, f.truth.jaw.cast<double>();
+  auto prior_of = [&](const ReferenceMeshes& m) {
+    auto p = mapper::FitPrior(*fitter, m.neutral, m.blendshapes);
+    EXPECT_TRUE(p.has_value());
+    return p.has_value() ? p->w_er : Eigen::MatrixXd();
+  };
+  auto p1 = PerformerReferenceMeshes(f.model, f.truth, 1);
+  auto p1_again = PerformerReferenceMeshes(f.model, f.truth, 1);
+  auto p2 = PerformerReferenceMeshes(f.model, f.truth, 2);
+  auto p0 = PerformerReferenceMeshes(f.model, f.truth, 5, 0.0);
+  ASSERT_TRUE(p1.has_value() && p1_again.has_value() && p2.has_value() && p0.has_value());
+  EXPECT_EQ(p1->blendshapes, p1_again->blendshapes);
+  EXPECT_NE(p1->blendshapes, p2->blendshapes);
+  const Eigen::MatrixXd w1 = prior_of(*p1);
+  const double rel = (w1 - want).norm() / want.norm();
+  EXPECT_GT(rel, 0.05) << "another performer's prior should not equal the generating map";
+  EXPECT_LT(rel, 1.0) << "but should still resemble it";
+  EXPECT_LT((prior_of(*p0) - want).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_FALSE(PerformerReferenceMeshes(f.model, f.truth, 1, -1.0).has_value());
+}
+
+}  // namespace
+}  // namespace splatcast::dataset

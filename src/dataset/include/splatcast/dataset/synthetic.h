@@ -78,6 +78,13 @@ struct ReferenceMeshes {
 };
 Result<ReferenceMeshes> GenericReferenceMeshes(const flame::FlameModel& model,
                                                const ArkitTruth& truth);
+// Neutral + 51 meshes of another performer, not the generic fields: a performer with its own
+// style of every blendshape (drawn like a subject's, from seed `performer` on a stream no
+// subject uses, deviations scaled by `style`), as EMAGE's meshes are another person's. A prior
+// fitted to these is no oracle for the subjects. kInvalidArgument for style < 0.
+Result<ReferenceMeshes> PerformerReferenceMeshes(const flame::FlameModel& model,
+                                                 const ArkitTruth& truth, uint64_t performer,
+                                                 double style = 1.0);
 // Writes neutral.obj and <swiftName>.obj into `dir` (created), with the model's first faces.
 Status WriteReferenceMeshes(const std::filesystem::path& dir, const flame::FlameModel& model,
                             const ReferenceMeshes& meshes);
