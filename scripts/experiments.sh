@@ -11,6 +11,7 @@
 #   EPOCHS    MLP maximum epochs (100)
 #   ALPHAS    RR / RR+ER alpha sweep values (Eq. 2's 1/T convention)
 #   LAMBDAS   RR+ER lambda sweep values
+#   PERFORMER seed of the independent performer whose reference meshes give the honest prior
 #   CROSS     1: cross-identity renders (ISI / ITF), 0: skip them (default 1)
 #   XFRAMES / XSIZE   frames and image side of those renders (150 / 128)
 #   LLF       a real Live Link Face recording to drive the avatar with (if present)
@@ -26,6 +27,7 @@ SUBJECTS=${SUBJECTS:-9}
 EPOCHS=${EPOCHS:-100}
 ALPHAS=${ALPHAS:-"1 0.1 0.01 0.001 0.0001"}
 LAMBDAS=${LAMBDAS:-"0.01 0.1 1 10 100"}
+PERFORMER=${PERFORMER:-100}
 CROSS=${CROSS:-1}
 XFRAMES=${XFRAMES:-150}
 XSIZE=${XSIZE:-128}
@@ -46,7 +48,7 @@ commit=$(git -C "$HERE/.." rev-parse --short HEAD 2>/dev/null || echo unknown)
 if [ -n "$(git -C "$HERE/.." status --porcelain --untracked-files=no -- src tools scripts/experiments.sh scripts/experiments_ci.sh 2>/dev/null)" ]; then
   commit="$commit (with uncommitted changes in src/, tools/ or the experiment scripts)"
 fi
-cmdline="FRAMES=$FRAMES SUBJECTS=$SUBJECTS EPOCHS=$EPOCHS CROSS=$CROSS XFRAMES=$XFRAMES XSIZE=$XSIZE scripts/experiments.sh"
+cmdline="FRAMES=$FRAMES SUBJECTS=$SUBJECTS EPOCHS=$EPOCHS PERFORMER=$PERFORMER CROSS=$CROSS XFRAMES=$XFRAMES XSIZE=$XSIZE scripts/experiments.sh"
 ntrain=$((SUBJECTS * 2 / 3))
 subjects() { for i in $(seq "$1" "$2"); do printf '%s ' "$WORK/subject_$i.npz"; done; }
 TRAIN=$(subjects 1 "$ntrain")
@@ -70,7 +72,7 @@ $S eval --flame "$WORK/model.npz" --prior "$WORK/prior.npz" --epochs "$EPOCHS" -
 # The table without its two timing columns (those change from run to run), and the timings apart.
 untime() { awk -F'|' 'BEGIN{OFS="|"} {s=""; for(i=1;i<=NF;i++){ if(i==12||i==13) continue; s=s (s==""&&i==1?"":"|") $i } print s}' "$1"; }
 untime "$WORK/self_timed.md" > "$WORK/self.md"
-awk -F'|' 'NR>2 && $12 != "" {printf "| %s | %s | %s |\n", $2, $12, $13}' "$WORK/self_timed.md" | sed 's/  */ /g' > "$WORK/timing.md"
+awk -F'|' 'NR>2 && $12 != "" && $2 !~ /Ground truth/ {printf "| %s | %s | %s |\n", $2, $12, $13}' "$WORK/self_timed.md" | sed 's/  */ /g' > "$WORK/timing.md"
 
 echo "== subject generalisation (train 1-$ntrain, test $((ntrain + 1))-$SUBJECTS)" >&2
 $EV --train $TRAIN --test $TEST --markdown "$WORK/general.md" --report "$WORK/general.html" \
@@ -81,7 +83,8 @@ ttrain=$((ntrain * FRAMES))
 : > "$WORK/alpha.md"
 for al in $ALPHAS; do
   $EV --train $TRAIN --test $TEST --methods rr,rr+er --alpha "$al" --markdown "$WORK/alpha_$al.md" > /dev/null
-  grep '^| RR' "$WORK/alpha_$al.md" | sed "s/^| RR+ER (lambda=1) |/| RR+ER, alpha=$al (sklearn alpha=$(awk "BEGIN{printf \"%g\", $al*$ttrain}")) |/; s/^| RR |/| RR, alpha=$al (sklearn alpha=$(awk "BEGIN{printf \"%g\", $al*$ttrain}")) |/" >> "$WORK/alpha.md"
+  sk=$(awk -v a="$al" -v t="$ttrain" 'BEGIN{printf "%g", a * t}')
+  grep '^| RR' "$WORK/alpha_$al.md" | sed "s/^| RR+ER (lambda=1) |/| RR+ER, alpha=$al (sklearn alpha=$sk) |/; s/^| RR |/| RR, alpha=$al (sklearn alpha=$sk) |/" >> "$WORK/alpha.md"
 done
 
 echo "== lambda sweep (RR+ER, generalisation)" >&2
@@ -89,6 +92,24 @@ echo "== lambda sweep (RR+ER, generalisation)" >&2
 for l in $LAMBDAS; do
   $EV --train $TRAIN --test $TEST --methods rr+er --lambda "$l" --markdown "$WORK/lambda_$l.md" > /dev/null
   grep '^| RR+ER' "$WORK/lambda_$l.md" >> "$WORK/lambda.md"
+done
+
+echo "== an honest prior: reference meshes of another performer (seed $PERFORMER)" >&2
+$S synth refmeshes --model "$WORK/model.npz" --performer "$PERFORMER" --out "$WORK/refmeshes_perf" > /dev/null
+$S fit-prior --model "$WORK/model.npz" --meshes "$WORK/refmeshes_perf" --out "$WORK/prior_perf.npz" > "$WORK/fit_prior_perf.txt"
+EVP="$S eval --flame $WORK/model.npz --prior $WORK/prior_perf.npz --epochs $EPOCHS --no-timing"
+$EVP --data $ALL --split 0.9 --methods rr,rr+er,prior --markdown "$WORK/self_perf.md" > /dev/null
+$EVP --train $TRAIN --test $TEST --methods rr,rr+er,prior --markdown "$WORK/general_perf.md" > /dev/null
+: > "$WORK/lambda_perf.md"
+for l in $LAMBDAS; do
+  $EVP --train $TRAIN --test $TEST --methods rr+er --lambda "$l" --markdown "$WORK/lambda_perf_$l.md" > /dev/null
+  grep '^| RR+ER' "$WORK/lambda_perf_$l.md" >> "$WORK/lambda_perf.md"
+done
+: > "$WORK/alpha_perf.md"
+for al in $ALPHAS; do
+  $EVP --train $TRAIN --test $TEST --methods rr+er --alpha "$al" --markdown "$WORK/alpha_perf_$al.md" > /dev/null
+  sk=$(awk -v a="$al" -v t="$ttrain" 'BEGIN{printf "%g", a * t}')
+  grep '^| RR+ER' "$WORK/alpha_perf_$al.md" | sed "s/^| RR+ER (lambda=1) |/| RR+ER, alpha=$al (sklearn alpha=$sk) |/" >> "$WORK/alpha_perf.md"
 done
 
 x0=$(date +%s)
@@ -179,6 +200,34 @@ header=$(head -n 2 "$WORK/general.md")
   echo
   echo "$header"
   cat "$WORK/lambda.md"
+  echo
+  echo "## An honest prior: another performer's reference meshes"
+  echo
+  echo "The tables above use W_ER fitted to the generic fields that also generate every subject."
+  echo "Here W_ER is fitted instead to the reference meshes of another performer"
+  echo "(\`splatcast synth refmeshes --performer $PERFORMER\`: its own gain, spatial modulation, rotation"
+  echo "and neighbour drag for every blendshape, drawn like a subject's style but from a stream no"
+  echo "subject uses), the way EMAGE's meshes are another person's than the NeRSemble subjects':"
+  echo "$(sed 's/^W_ER[^;]*; //' "$WORK/fit_prior_perf.txt"). Methods that do not use the prior"
+  echo "(KNN, MLP) are as in the tables above; RR is repeated for reference."
+  echo
+  echo "### Self-reenactment, honest prior"
+  echo
+  cat "$WORK/self_perf.md"
+  echo
+  echo "### Subject generalisation, honest prior"
+  echo
+  cat "$WORK/general_perf.md"
+  echo
+  echo "### Honest prior: lambda sweep (generalisation, alpha = 0.1)"
+  echo
+  echo "$header"
+  cat "$WORK/lambda_perf.md"
+  echo
+  echo "### Honest prior: alpha sweep of RR+ER (generalisation, lambda = 1)"
+  echo
+  echo "$header"
+  cat "$WORK/alpha_perf.md"
   echo
   if [ "$CROSS" = 1 ]; then
     renderer=$(tail -n 1 "$WORK/cross_s1.txt" | sed 's/.*, //')
