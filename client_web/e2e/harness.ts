@@ -195,7 +195,8 @@ export interface PageState {
   joined: boolean;
   reconnects: number;
   avatars: string[];
-  avatarInfo: Array<{ id: string; name: string; live: boolean; manual: boolean; recording: boolean }>;
+  // driver: what MocapStatus says drives it ('PHONE', 'IDLE_ANIMATION', 'REPLAY', 'MANUAL', 'NONE'; '' before one)
+  avatarInfo: Array<{ id: string; name: string; live: boolean; manual: boolean; recording: boolean; driver: string }>;
   streams: PageStream[];
   clockReady: boolean;
   lastError: string;

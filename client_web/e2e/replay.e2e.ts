@@ -60,8 +60,10 @@ describe.skipIf(!existsSync(cli))('Face Cap replay', () => {
     writeFileSync(closed, recordingCsv(BLENDSHAPE_NAMES, 2, 60, () => ({ jawOpen: 0, mouthClose: 0 })));
 
     const a = replay(closed);
+    // "live" is MocapStatus's DRIVER_PHONE (a phone frame within 2 s), not the idle animation.
     await waitFor('the avatar to go live', async () =>
-      (await pageState(page)).avatarInfo.find((x) => x.id === 'demo')?.live, 15_000);
+      (await pageState(page)).avatarInfo.find((x) => x.id === 'demo')?.driver === 'PHONE', 15_000);
+    await waitFor('the live badge', () => page.locator('figure.tile[data-avatar="demo"] .badge.live').count(), 5000);
     expect(await page.locator('figure.tile[data-avatar="demo"] .badge.live').count()).toBe(1);
     await sleep(1500);
     const shut1 = await grabGrey(page, 'demo');
@@ -91,8 +93,8 @@ describe.skipIf(!existsSync(cli))('Face Cap replay', () => {
 
     // Record two seconds of an open mouth sent by the phone simulator.
     const phone = replay(open);
-    await waitFor('live mocap', async () => (await pageState(page)).avatarInfo.find((x) => x.id === 'demo')?.live,
-      15_000);
+    await waitFor('live mocap', async () =>
+      (await pageState(page)).avatarInfo.find((x) => x.id === 'demo')?.driver === 'PHONE', 15_000);
     await page.locator('#record-button').click();
     await waitFor('recording', async () => (await page.locator('#record-button').getAttribute('aria-pressed')) === 'true',
       10_000);

@@ -22,6 +22,12 @@ export interface Route {
   codec: 'auto' | 'jpeg';
 }
 
+// Whether a location hash is one of the routes below; other hashes (the skip link's #main, an
+// in-page anchor) leave the current view as it is.
+export function isRouteHash(hash: string): boolean {
+  return hash === '' || hash === '#' || hash.startsWith('#/');
+}
+
 // #/                          lobby
 // #/room/<room>?token=..      room grid
 // #/room/<room>/<avatar>?..   one avatar, with its control panel

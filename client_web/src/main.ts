@@ -1,15 +1,23 @@
 // Entry point: routes between the lobby and a room, and exposes a small read-only hook
 // (window.splatcast) that the end-to-end tests and the latency measurement read.
 import './styles.css';
-import { parseRoute, type Route } from './config';
+import { isRouteHash, parseRoute, type Route } from './config';
 import { renderLobby } from './ui/lobby';
 import { RoomView, h264Supported } from './ui/room';
+import { AvatarDriver_Driver } from './gen/splatcast/v1/server_pb';
+
+// 'PHONE', 'IDLE_ANIMATION', ... from MocapStatus; '' before the first one.
+const driverName = (d: AvatarDriver_Driver | undefined) => (d === undefined ? '' : AvatarDriver_Driver[d]);
 
 const root = document.getElementById('app') as HTMLElement;
 let room: RoomView | null = null;
 let h264 = false;
+let rendered = false;
 
 async function route(): Promise<void> {
+  // #main from the skip link (or any in-page anchor) is not a route: keep the current view.
+  if (!isRouteHash(window.location.hash) && rendered) return;
+  rendered = true;
   const r: Route = parseRoute(window.location.hash);
   if (r.view === 'lobby') {
     room?.close();
@@ -44,7 +52,8 @@ declare global {
         joined: boolean;
         reconnects: number;
         avatars: string[];
-        avatarInfo: Array<{ id: string; name: string; live: boolean; manual: boolean; recording: boolean }>;
+        avatarInfo: Array<{ id: string; name: string; live: boolean; manual: boolean; recording: boolean;
+          driver: string }>;
         streams: DebugStream[];
         clockReady: boolean;
         serverStats: RoomView['serverStats'];
@@ -69,7 +78,8 @@ window.splatcast = {
       reconnects: s?.connection.reconnects ?? 0,
       avatars: s?.room?.avatars.map((a) => a.avatarId) ?? [],
       avatarInfo: s?.room?.avatars.map((a) => ({ id: a.avatarId, name: a.displayName, live: a.mocapLive,
-        manual: a.manualOverride, recording: a.recording })) ?? [],
+        manual: a.manualOverride, recording: a.recording,
+        driver: driverName(s.mocap?.avatars.find((d) => d.avatarId === a.avatarId)?.driver) })) ?? [],
       streams: [...(room?.views ?? new Map()).entries()].map(([streamId, v]) => ({
         streamId, avatarId: v.avatarId, report: v.view.report,
       })),
@@ -94,6 +104,15 @@ window.splatcast = {
 
 // Probe once: Debian's Chromium decodes H.264 with WebCodecs, Chromium builds without
 // proprietary codecs do not, and those get the JPEG streams.
+// "Skip to content" moves the focus to the page's main region without touching the route.
+document.querySelector('.skip-link')?.addEventListener('click', (e) => {
+  const main = document.getElementById('main');
+  if (!main) return;
+  e.preventDefault();
+  main.tabIndex = -1;
+  main.focus();
+});
+
 h264 = await h264Supported('avc1.42E01F');
 window.addEventListener('hashchange', () => void route());
 await route();

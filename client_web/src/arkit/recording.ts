@@ -98,6 +98,11 @@ export function parseRecordingCsv(text: string, fallbackFps = 60): Recording {
       : null;
     frames.push({ timeS: Math.max(0, t - t0), weights, headRotation });
   }
+  // A recording whose time column never advances (Face Cap rows with every timestamp_s 0) would
+  // end at once: pace it by the frame rate instead.
+  if (frames.length > 1 && frames[frames.length - 1].timeS === 0) {
+    for (let i = 0; i < frames.length; i++) frames[i].timeS = i / fallbackFps;
+  }
   // Timestamps that go backwards (a clock wrap) would stall playback: keep them monotonic.
   for (let i = 1; i < frames.length; i++) {
     if (frames[i].timeS < frames[i - 1].timeS) frames[i].timeS = frames[i - 1].timeS;

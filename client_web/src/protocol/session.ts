@@ -8,6 +8,7 @@ import { Codec } from '../gen/splatcast/v1/common_pb';
 import {
   ServerMessageSchema,
   type AvatarInfo,
+  type MocapStatus,
   type RecordingStatus,
   type RoomState,
   type ServerMessage,
@@ -21,7 +22,7 @@ import { Connection, type ConnectionOptions, type ConnectionState, type Timers, 
 import { ClockSync, wallNowMs } from '../net/clock';
 
 export { Codec };
-export type { AvatarInfo, RoomState, StreamConfig, VideoChunk, Welcome, Stats, RecordingStatus };
+export type { AvatarInfo, RoomState, StreamConfig, VideoChunk, Welcome, Stats, RecordingStatus, MocapStatus };
 
 type ClientBody = MessageInitShape<typeof ClientMessageSchema>['body'];
 
@@ -57,6 +58,7 @@ export interface SessionCallbacks {
   onChunk?(chunk: VideoChunk, captureMs: number): void;
   onStats?(stats: Stats): void;
   onRecording?(status: RecordingStatus): void;
+  onMocapStatus?(status: MocapStatus): void;
   onError?(code: string, message: string): void;
 }
 
@@ -87,6 +89,10 @@ export class RoomSession {
   joined = false;
   badMessages = 0;
   lastError = '';
+  mocap: MocapStatus | null = null; // the latest MocapStatus of the room (every second)
+  // The round trip of the last Ping/Pong, microseconds (0 = none yet); reported to the server in
+  // the next Ping (Ping.last_rtt_us), which shows it in Stats.rtt_us.
+  lastRttUs = 0;
   private wanted: Set<string> | 'all' = 'all';
   private subscribed = new Map<number, string>(); // stream id -> avatar id
   private jpegOnly = new Set<string>(); // avatars whose H.264 this browser cannot decode
@@ -183,6 +189,7 @@ export class RoomSession {
   private onOpen(): void {
     this.subscribed.clear();
     this.joined = false;
+    this.mocap = null;
     // Join at once; the server answers with Welcome (first) and then the room snapshot.
     this.send({
       case: 'joinRoom',
@@ -216,7 +223,8 @@ export class RoomSession {
   }
 
   private ping(): void {
-    this.send({ case: 'ping', value: { clientTimeUs: BigInt(Math.round(this.wallNow() * 1000)) } });
+    this.send({ case: 'ping', value: { clientTimeUs: BigInt(Math.round(this.wallNow() * 1000)),
+      lastRttUs: BigInt(Math.round(this.lastRttUs)) } });
   }
 
   private onMessage(bytes: Uint8Array): void {
@@ -251,6 +259,8 @@ export class RoomSession {
       }
       case 'pong': {
         const now = this.wallNow();
+        const rttMs = now - Number(body.value.clientTimeUs) / 1000;
+        if (rttMs >= 0 && rttMs < 60_000) this.lastRttUs = rttMs * 1000;
         this.clock.add({
           sentMs: Number(body.value.clientTimeUs) / 1000,
           serverMs: Number(body.value.serverTimeUs) / 1000,
@@ -263,6 +273,10 @@ export class RoomSession {
         break;
       case 'recordingStatus':
         this.opts.onRecording?.(body.value);
+        break;
+      case 'mocapStatus':
+        this.mocap = body.value;
+        this.opts.onMocapStatus?.(body.value);
         break;
       case 'error': {
         const code = Error_Code[body.value.code] ?? String(body.value.code);

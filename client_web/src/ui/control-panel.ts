@@ -58,7 +58,9 @@ export class ControlPanel {
           const id = `bs-${name}`;
           const slider = h('input', { type: 'range', id, name, min: 0, max: 1, step: 0.01, value: 0,
             'data-index': i });
-          const out = h('output', { for: id, id: `${id}-value` }, '0.00');
+          // <output> is a live region by default: 52 of them announcing at once on a preset or
+          // reset flood a screen reader. The slider itself reports its value.
+          const out = h('output', { for: id, id: `${id}-value`, 'aria-live': 'off', 'aria-hidden': 'true' }, '0.00');
           slider.addEventListener('input', () => {
             this.weights[i] = Number(slider.value);
             out.textContent = this.weights[i].toFixed(2);

@@ -53,8 +53,10 @@ export function renderLobby(root: HTMLElement, suggestedRooms: string[]): void {
   const tokenInput = h('input', { id: 'token', name: 'token', type: 'password', autocomplete: 'off' });
   const nameInput = h('input', { id: 'name', name: 'name', autocomplete: 'nickname', maxlength: 64,
     value: displayName() });
-  const inviteInput = h('input', { id: 'invite', name: 'invite', type: 'url', inputmode: 'url',
-    placeholder: 'https://host:8080/#/room/demo?token=…' });
+  // type=text: a bare room name or "#/room/demo" is a valid invite too (parseInvite), and a url
+  // input would refuse them before our handler runs.
+  const inviteInput = h('input', { id: 'invite', name: 'invite', type: 'text', inputmode: 'url',
+    autocomplete: 'off', placeholder: 'https://host:8080/#/room/demo?token=…, #/room/demo or demo' });
   const inviteError = h('p', { class: 'error', id: 'invite-error', role: 'alert' });
 
   const go = (room: string, token: string) => {

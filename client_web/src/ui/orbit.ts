@@ -6,7 +6,9 @@ export interface Orbit {
   distance: number; // metres; 0 means the server's default framing
 }
 
-export const DEFAULT_DISTANCE = 0.6;
+// The server reports its effective camera in RoomState (the default framing is 1 m); this is only
+// the fallback for a server that sends 0.
+export const DEFAULT_DISTANCE = 1.0;
 export const LIMITS = { pitch: 60, yaw: 180, minDistance: 0.25, maxDistance: 2.0 };
 
 export function orbitFrom(cam: Partial<Orbit> | undefined): Orbit {

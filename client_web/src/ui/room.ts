@@ -4,10 +4,12 @@ import { routeHash, webSocketUrl, type Route } from '../config';
 import {
   Codec, RoomSession, type AvatarInfo, type RoomState, type StreamConfig, type VideoChunk,
 } from '../protocol/session';
+import { AvatarDriver_Driver } from '../gen/splatcast/v1/server_pb';
 import { formatSnapshot } from '../stats/stats';
 import { StreamView } from '../video/stream-view';
 import { h } from './dom';
 import { ControlPanel } from './control-panel';
+import { PhonePanel } from './phone-panel';
 import { dragToDegrees, rotate, zoom } from './orbit';
 import { rememberRoom } from './lobby';
 
@@ -18,6 +20,7 @@ interface Tile {
   caption: HTMLElement;
   badges: HTMLElement;
   overlay: HTMLElement;
+  name: string; // the avatar's display name (the picture's accessible name, without the badges)
   view: StreamView | null;
 }
 
@@ -48,6 +51,7 @@ export class RoomView {
   private readonly errorEl: HTMLElement;
   private readonly side: HTMLElement;
   private panel: ControlPanel | null = null;
+  private phonePanel: PhonePanel | null = null;
   private readonly recordings: string[] = []; // file names the server reported this session
   serverStats: { framesSent: number; framesDropped: number; queueBytes: number; rttUs: number; serverFps: number } | null = null;
   private showStats = true;
@@ -101,9 +105,10 @@ export class RoomView {
       name: route.name || 'viewer',
       h264: h264 && route.codec !== 'jpeg',
       onConnection: (state, detail) => {
-        this.statusEl.textContent = state === 'open' ? 'connected' : state === 'waiting' ? 'reconnecting…' : state;
-        this.statusEl.title = detail;
-        this.statusEl.dataset.state = state;
+        // "connected" (green) only once the room answered: an open socket to a room that does not
+        // exist, or with a bad token, is not a connection to the room.
+        this.setPill(state === 'open' ? 'joining…' : state === 'waiting' ? 'reconnecting…' : state,
+          state === 'open' ? 'joining' : state, detail);
         if (state !== 'open') for (const t of this.tiles.values()) t.el.classList.add('stale');
       },
       onRoom: (room) => this.onRoom(room),
@@ -129,9 +134,21 @@ export class RoomView {
         }
         this.panel?.setServerRecordings(this.recordings);
       },
+      onMocapStatus: (st) => {
+        this.phonePanel?.update(st);
+        const room = this.session.room;
+        if (room) for (const a of room.avatars) { const t = this.tiles.get(a.avatarId); if (t) this.updateTile(t, a); }
+      },
       onError: (code, message) => {
+        if (code === 'SHUTTING_DOWN') {
+          // The connection comes back by itself (docs/protocol.md): say so, ask nothing.
+          this.errorEl.textContent = 'The server is restarting; this page reconnects by itself.';
+          this.setPill('server restarting…', 'waiting', message);
+          return;
+        }
         this.errorEl.textContent = `${code}: ${message}`;
         if (code === 'UNKNOWN_ROOM' || code === 'PERMISSION_DENIED') {
+          this.setPill(code === 'UNKNOWN_ROOM' ? 'no such room' : 'not allowed in', 'refused', message);
           this.errorEl.append(' ', h('a', { href: '#/' }, 'Back to the lobby'));
         }
       },
@@ -165,7 +182,14 @@ export class RoomView {
     for (const [id, v] of [...this.views]) this.dropView(id, v.avatarId);
   }
 
+  private setPill(text: string, state: string, detail: string): void {
+    this.statusEl.textContent = text;
+    this.statusEl.title = detail;
+    this.statusEl.dataset.state = state;
+  }
+
   private onRoom(room: RoomState): void {
+    this.setPill('connected', 'open', `joined room ${room.room}`);
     this.viewersEl.textContent = `${room.viewers.length} viewer${room.viewers.length === 1 ? '' : 's'}`;
     this.errorEl.textContent = '';
     const ids = new Set(room.avatars.map((a) => a.avatarId));
@@ -244,7 +268,7 @@ export class RoomView {
     const frame = h('div', { class: 'frame' }, overlay);
     const link = h('a', { class: 'focus-link', href: '#' }, 'Open');
     const el = h('figure', { class: 'tile', 'data-avatar': a.avatarId }, frame, caption, link);
-    t = { avatarId: a.avatarId, el, frame, caption, badges, overlay, view: null };
+    t = { avatarId: a.avatarId, el, frame, caption, badges, overlay, view: null, name: a.displayName || a.avatarId };
     this.tiles.set(a.avatarId, t);
     this.grid.append(el);
     return t;
@@ -252,11 +276,28 @@ export class RoomView {
 
   private updateTile(t: Tile, a: AvatarInfo): void {
     (t.caption.querySelector('.avatar-name') as HTMLElement).textContent = a.displayName || a.avatarId;
-    const badge = (text: string, cls: string) => h('span', { class: `badge ${cls}` }, text);
+    t.name = a.displayName || a.avatarId;
+    t.view?.canvas.setAttribute('aria-label', `Video of ${t.name}`);
+    const badge = (text: string, cls: string, title: string) => {
+      const el = h('span', { class: `badge ${cls}` }, text);
+      el.title = title;
+      return el;
+    };
+    // "live" means a phone frame arrived in the last 2 s (MocapStatus); the idle animation, a
+    // server replay and manual control are shown as what they are.
+    const driver = this.session.mocap?.avatars.find((x) => x.avatarId === a.avatarId)?.driver;
+    const D = AvatarDriver_Driver;
+    const input = driver === undefined
+      ? (a.mocapLive ? badge('mocap', 'mocap', 'Mocap drives this avatar') : badge('no input', 'idle', 'Nothing drives this avatar'))
+      : driver === D.PHONE ? badge('live', 'live', 'A phone frame arrived in the last 2 s')
+        : driver === D.REPLAY ? badge('replay', 'replay', 'A recording is replayed onto this avatar on the server')
+          : driver === D.IDLE_ANIMATION ? badge('idle animation', 'idle', 'No phone: the avatar plays its idle animation')
+            : driver === D.MANUAL ? null
+              : badge('no input', 'idle', 'Nothing drives this avatar: it holds its last pose');
     t.badges.replaceChildren(
-      a.mocapLive ? badge('live', 'live') : badge('idle', 'idle'),
+      ...(input ? [input] : []),
       ...(a.manualOverride ? [this.manualBadge(a)] : []),
-      ...(a.recording ? [badge('● rec', 'rec')] : []),
+      ...(a.recording ? [badge('● rec', 'rec', 'Recording the incoming mocap')] : []),
     );
     const focus = t.el.querySelector('.focus-link') as HTMLAnchorElement;
     const focused = this.route.avatar === a.avatarId;
@@ -288,7 +329,7 @@ export class RoomView {
   private attachCanvas(t: Tile, view: StreamView): void {
     const c = view.canvas;
     c.setAttribute('role', 'img');
-    c.setAttribute('aria-label', `Video of ${t.caption.textContent}`);
+    c.setAttribute('aria-label', `Video of ${t.name}`);
     t.frame.prepend(c);
     if (this.route.avatar === t.avatarId) this.enableOrbit(c);
   }
@@ -323,10 +364,13 @@ export class RoomView {
       this.panel.setServerRecordings(this.recordings);
       const a = this.session.room?.avatars.find((x) => x.avatarId === avatarId);
       if (a) this.panel.update(this.panelInfo(a));
-      this.side.replaceChildren(this.panel.el);
+      this.phonePanel = new PhonePanel(avatarId);
+      this.phonePanel.update(this.session.mocap);
+      this.side.replaceChildren(this.phonePanel.el, this.panel.el);
     } else if (!focus) {
       this.panel?.dispose();
       this.panel = null;
+      this.phonePanel = null;
       this.side.replaceChildren();
     }
   }

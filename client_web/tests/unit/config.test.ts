@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
-import { parseInvite, parseRoute, routeHash, webSocketUrl } from '../../src/config';
-import { LIMITS, dragToDegrees, rotate, zoom } from '../../src/ui/orbit';
+import { isRouteHash, parseInvite, parseRoute, routeHash, webSocketUrl } from '../../src/config';
+import { LIMITS, dragToDegrees, orbitFrom, rotate, zoom } from '../../src/ui/orbit';
 
 describe('routes', () => {
   it('parse lobby, grid and focus', () => {
@@ -25,6 +25,13 @@ describe('routes', () => {
     expect(parseInvite('   ')).toBeNull();
   });
 
+  it('tell routes from in-page anchors (the skip link\'s #main must not leave the room)', () => {
+    expect(isRouteHash('')).toBe(true);
+    expect(isRouteHash('#/')).toBe(true);
+    expect(isRouteHash('#/room/demo/demo')).toBe(true);
+    expect(isRouteHash('#main')).toBe(false);
+  });
+
   it('point the WebSocket at the page host, wss under https', () => {
     const loc = (href: string) => new URL(href) as unknown as Location;
     expect(webSocketUrl(loc('http://127.0.0.1:8080/#/room/demo'))).toBe('ws://127.0.0.1:8080/');
@@ -41,6 +48,14 @@ describe('orbit', () => {
     expect(zoom(o, 100).distance).toBe(LIMITS.maxDistance);
     expect(zoom(o, 0.01).distance).toBe(LIMITS.minDistance);
     expect(zoom({ ...o, distance: 1 }, 0.5).distance).toBe(0.5);
+  });
+
+  it('"zoom out" moves away from the server\'s camera, never closer', () => {
+    // The server reports the effective camera (1 m by default); zooming out must grow it.
+    const server = orbitFrom({ yawDeg: 0, pitchDeg: 0, distance: 1.0 });
+    expect(zoom(server, 1.15).distance).toBeGreaterThan(1.0);
+    // A server that reports 0 ("default") is taken as 1 m, its default framing.
+    expect(zoom({ yawDeg: 0, pitchDeg: 0, distance: 0 }, 1.15).distance).toBeGreaterThan(1.0);
   });
 
   it('a drag across the full width turns half a circle', () => {

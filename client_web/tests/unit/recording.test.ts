@@ -48,6 +48,14 @@ describe('recording CSV', () => {
     expect(r.frames[1].headRotation).toBeNull();
   });
 
+  it('paces a Face Cap recording whose timestamps are all 0 by the frame rate', () => {
+    const rows = Array.from({ length: 120 }, () => '0,0.5,0.1').join('\n');
+    const r = parseRecordingCsv(`timestamp_s,jawOpen,eyeBlinkLeft\n${rows}\n`, 60);
+    expect(r.frames.length).toBe(120);
+    expect(r.durationS).toBeCloseTo(119 / 60, 9); // not 0: a replay of it would stop at once
+    expect(frameAt(r, 1.0)).toBe(60);
+  });
+
   it('falls back to a fixed rate without a time column', () => {
     const r = parseRecordingCsv('jawOpen\n0\n0.5\n1\n', 50);
     expect(r.frames.map((f) => f.timeS)).toEqual([0, 0.02, 0.04]);

@@ -158,6 +158,23 @@ describe('RoomSession', () => {
     expect(cases(factory.last.sent)).toEqual(['subscribe']);
   });
 
+  it('measures the Ping/Pong round trip and reports it in the next Ping (Stats.rtt_us)', () => {
+    const { s, timers, factory, setWall } = setup();
+    s.start();
+    setWall(1_000_000);
+    factory.last.open();
+    factory.last.receive(snapshot());
+    const first = sent(factory.last.sent).find((b) => b.case === 'ping');
+    expect(first?.case === 'ping' && first.value.lastRttUs).toBe(0n); // nothing measured yet
+    setWall(1_000_012); // the pong arrives 12 ms after its ping left
+    factory.last.receive(server({ case: 'pong', value: { clientTimeUs: 1_000_000_000n, serverTimeUs: 5n } }));
+    expect(s.lastRttUs).toBeCloseTo(12_000, 3);
+    factory.last.sent = [];
+    timers.advance(1000);
+    const next = sent(factory.last.sent).find((b) => b.case === 'ping');
+    expect(next?.case === 'ping' && next.value.lastRttUs).toBe(12_000n);
+  });
+
   it('passes configs and chunks of subscribed streams only, with capture time on the page clock', () => {
     const { s, factory, got, setWall } = setup();
     s.start();
