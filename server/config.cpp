@@ -141,6 +141,7 @@ const std::vector<ConfigKey>& ListKeys() {
       {"rooms[].avatars[].mapper", "string", "\"\"", "source avatar: mapper model (\"\" = built-in default)"},
       {"rooms[].avatars[].idle", "string", "\"\"", "recording looped while no phone drives the avatar (\"builtin\" = generated idle motion)"},
       {"rooms[].avatars[].camera_distance", "float", "0", "default orbit distance in metres (0 = source default)"},
+      {"rooms[].avatars[].background", "string", "\"\"", "colour behind a Gaussian avatar, #rrggbb (e.g. #00ff00 for a chroma key in OBS; \"\" = white)"},
   };
   return keys;
 }
@@ -194,7 +195,12 @@ Status ParseAvatar(const YAML::Node& n, const std::string& where, AvatarConfig* 
     else if (k == "model") out->model = v;
     else if (k == "mapper") out->mapper = v;
     else if (k == "idle") out->idle = v;
-    else if (k == "camera_distance") {
+    else if (k == "background") {
+      if (!v.empty() && !ParseHexColour(v)) {
+        return Unexpected(Bad("", where + ".background", "'" + v + "' is not a colour like #00ff00"));
+      }
+      out->background = v;
+    } else if (k == "camera_distance") {
       auto f = ToFloat(v);
       if (!f) return Unexpected(Bad("", where + ".camera_distance", f.error().message));
       out->camera_distance = *f;
@@ -421,7 +427,7 @@ bool OnlyReloadableChanged(ServerConfig a, ServerConfig b) {
     for (auto& r : c->rooms) {
       r.token.clear();
       r.token_key_file.clear();
-      for (auto& av : r.avatars) av.avatar_dir = av.model = av.mapper = "";
+      for (auto& av : r.avatars) av.avatar_dir = av.model = av.mapper = av.background = "";
     }
     for (auto& l : c->listeners) {
       l.avatar.clear();
@@ -469,6 +475,19 @@ std::string Describe(const ServerConfig& c) {
   out += "; ingest:";
   for (const auto& l : c.listeners) out += " " + l.name + "(" + l.protocol + " udp/" + std::to_string(l.port) + "->" + (l.avatar.empty() ? "-" : l.avatar) + ")";
   return out;
+}
+
+std::optional<std::array<float, 3>> ParseHexColour(std::string_view text) {
+  if (!text.empty() && text[0] == '#') text.remove_prefix(1);
+  if (text.size() != 6) return std::nullopt;
+  std::array<float, 3> rgb{};
+  for (int i = 0; i < 3; ++i) {
+    unsigned v = 0;
+    auto [end, ec] = std::from_chars(text.data() + 2 * i, text.data() + 2 * i + 2, v, 16);
+    if (ec != std::errc() || end != text.data() + 2 * i + 2) return std::nullopt;
+    rgb[size_t(i)] = float(v) / 255.f;
+  }
+  return rgb;
 }
 
 }  // namespace splatcast::server

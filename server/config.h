@@ -2,7 +2,9 @@
 // ConfigKeys() (and documented in docs/configuration.md; a test keeps the two in step).
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,6 +22,7 @@ struct AvatarConfig {
   std::string mapper;         // source "avatar": mapper model file ("" = default prior)
   std::string idle;           // recording replayed in a loop while no phone drives the avatar
   float camera_distance = 0;  // default orbit distance, metres (0 = source default)
+  std::string background;     // "#rrggbb" behind a Gaussian avatar ("" = the renderer's white)
   bool operator==(const AvatarConfig&) const = default;
 };
 
@@ -116,6 +119,9 @@ struct ServerConfig {
   Status Validate() const;
   bool operator==(const ServerConfig&) const = default;
 };
+
+// "#00ff00" or "00ff00" -> {0, 1, 0}; nullopt when it is not six hex digits.
+std::optional<std::array<float, 3>> ParseHexColour(std::string_view text);
 
 // Static room tokens shorter than this are refused (a guessable token opens the room).
 inline constexpr size_t kMinRoomTokenLength = 12;

@@ -24,9 +24,12 @@ namespace {
 class AvatarFrameSource final : public pipeline::FrameSource {
  public:
   AvatarFrameSource(std::unique_ptr<avatar::AnimatedAvatar> animated, mapper::FrameMapper mapper,
-                    std::unique_ptr<scene::ThreadPool> pool, render_gl::Backend backend, float default_distance)
+                    std::unique_ptr<scene::ThreadPool> pool, render_gl::Backend backend, float default_distance,
+                    const std::string& background)
       : animated_(std::move(animated)), mapper_(std::move(mapper)), pool_(std::move(pool)),
-        backend_(std::move(backend)), default_distance_(default_distance) {}
+        backend_(std::move(backend)), default_distance_(default_distance) {
+    if (auto rgb = ParseHexColour(background)) options_.background = {(*rgb)[0], (*rgb)[1], (*rgb)[2]};
+  }
 
   Status Render(const arkit::BlendshapeFrame& frame, const pipeline::ViewParams& view, int width, int height,
                 core::Image* out) override {
@@ -114,7 +117,7 @@ Result<std::unique_ptr<pipeline::FrameSource>> MakeFrameSource(const AvatarConfi
   }
   std::string backend_name = backend->gl ? "gl: " + backend->gl->description() : "cpu";
   auto src = std::make_unique<AvatarFrameSource>(std::move(*animated), std::move(*fm), std::move(pool), std::move(*backend),
-                                                 distance);
+                                                 distance, a.background);
   SPLATCAST_LOG_INFO("server", "{}: Gaussian avatar from {} ({} mapper, renderer {}) ready in {} ms", where, a.avatar_dir,
                      a.mapper.empty() ? "ground-truth" : a.mapper, backend_name,
                      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0).count());

@@ -66,6 +66,29 @@ TEST(ConfigDocs, TheDocumentedExampleLoads) {
   EXPECT_TRUE(cfg->smoothing);
 }
 
+TEST(Config, AvatarBackgroundAndAdvertiseHost) {
+  auto ok = ParseConfig(
+      "server:\n  advertise_host: studio.local\nrooms:\n  - id: r\n    avatars:\n      - id: a\n"
+      "        background: \"#00ff00\"\n",
+      "x.yaml");
+  ASSERT_TRUE(ok) << ok.error().ToString();
+  EXPECT_TRUE(ok->Validate());
+  EXPECT_EQ(ok->advertise_host, "studio.local");
+  EXPECT_EQ(ok->rooms[0].avatars[0].background, "#00ff00");
+  auto rgb = ParseHexColour("#00ff80");
+  ASSERT_TRUE(rgb);
+  EXPECT_FLOAT_EQ((*rgb)[1], 1.f);
+  EXPECT_NEAR((*rgb)[2], 128.f / 255.f, 1e-6);
+  EXPECT_FALSE(ParseHexColour("green"));
+  EXPECT_FALSE(ParseHexColour("#0f0"));
+  auto bad = ParseConfig("rooms:\n  - id: r\n    avatars:\n      - id: a\n        background: green\n", "x.yaml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("background"), std::string::npos) << bad.error().message;
+  ServerConfig c;
+  c.advertise_host = "bad host/";
+  EXPECT_FALSE(c.Validate());
+}
+
 TEST(Config, UnknownKeysAndBadValuesNameTheKey) {
   auto a = ParseConfig("server:\n  prot: 80\n", "x.yaml");
   ASSERT_FALSE(a);

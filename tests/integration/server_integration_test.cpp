@@ -632,6 +632,17 @@ TEST_F(ServerTest, MocapStatusShowsARefusedSender) {
   ADD_FAILURE() << "the refused datagrams never showed in MocapStatus";
 }
 
+// The startup log says which URL to open and lists every mocap listener's UDP port.
+TEST_F(ServerTest, StartupLogNamesTheUrlAndTheMocapPorts) {
+  std::string log = server_->Log();
+  EXPECT_NE(log.find("open http://127.0.0.1:" + std::to_string(server_->port()) + "/ in a browser"), std::string::npos)
+      << log;
+  for (const auto& a : *avatars_) {
+    EXPECT_NE(log.find("UDP 127.0.0.1:" + std::to_string(a.udp_port)), std::string::npos) << a.id << "\n" << log;
+  }
+  EXPECT_NE(log.find("Live Link Face"), std::string::npos);
+}
+
 // `splatcastd --help` says which URL to open and which UDP ports the phone apps use.
 TEST(ServerHelp, ListsTheUrlAndTheMocapPorts) {
   auto dir = ScratchDir();
