@@ -267,7 +267,8 @@ export function percentile(values: number[], p: number): number {
 
 // A YAML configuration with the demo room plus an optional meeting room of `meeting` demo
 // heads, and one Face Cap listener on `faceCapPort` (loopback) driving avatar "demo".
-export function demoConfig(opts: { faceCapPort?: number; meeting?: number; fps?: number; privateToken?: string }): string {
+export function demoConfig(opts: { faceCapPort?: number; meeting?: number; fps?: number; privateToken?: string;
+  background?: string }): string {
   const lines = ['server:', '  bind: 127.0.0.1'];
   if (opts.fps) lines.push('render:', `  fps: ${opts.fps}`);
   if (opts.faceCapPort) {
@@ -276,6 +277,7 @@ export function demoConfig(opts: { faceCapPort?: number; meeting?: number; fps?:
   }
   lines.push('rooms:', '  - id: demo', '    avatars:', '      - id: demo', '        name: Demo head',
     '        source: avatar', '        idle: builtin');
+  if (opts.background) lines.push(`        background: "${opts.background}"`);
   if (opts.privateToken) {
     lines.push('  - id: private', `    token: ${opts.privateToken}`, '    avatars:', '      - id: secret',
       '        name: Secret head', '        source: avatar', '        idle: builtin');

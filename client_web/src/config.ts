@@ -20,6 +20,7 @@ export interface Route {
   admin: string; // admin token for control actions, when the server has one
   name: string;
   codec: 'auto' | 'jpeg';
+  clean: boolean; // #/view/<room>/<avatar>: the picture alone, no UI (an OBS browser source)
 }
 
 // Whether a location hash is one of the routes below; other hashes (the skip link's #main, an
@@ -31,6 +32,7 @@ export function isRouteHash(hash: string): boolean {
 // #/                          lobby
 // #/room/<room>?token=..      room grid
 // #/room/<room>/<avatar>?..   one avatar, with its control panel
+// #/view/<room>/<avatar>?..   the clean view: that avatar's picture alone, nothing else
 export function parseRoute(hash: string): Route {
   const raw = hash.replace(/^#/, '');
   const [path, query = ''] = raw.split('?');
@@ -41,11 +43,20 @@ export function parseRoute(hash: string): Route {
     admin: q.get('admin') ?? '',
     name: q.get('name') ?? '',
     codec: q.get('codec') === 'jpeg' ? ('jpeg' as const) : ('auto' as const),
+    clean: false,
   };
+  if (parts[0] === 'view' && parts[1] && parts[2]) {
+    return { view: 'room', room: parts[1], avatar: parts[2], ...base, clean: true };
+  }
   if (parts[0] === 'room' && parts[1]) {
     return { view: 'room', room: parts[1], avatar: parts[2] ?? null, ...base };
   }
   return { view: 'lobby', room: '', avatar: null, ...base };
+}
+
+// The clean view of one avatar (for OBS): `#/view/<room>/<avatar>` with the same query.
+export function viewHash(r: Pick<Route, 'room' | 'token'> & { avatar: string } & Partial<Route>): string {
+  return routeHash({ ...r, name: r.name || 'obs' }).replace(/^#\/room\//, '#/view/');
 }
 
 export function routeHash(r: Pick<Route, 'room' | 'avatar' | 'token'> & Partial<Route>): string {

@@ -1,6 +1,6 @@
 // A room: the grid of every avatar with its name (responsive), or one focused avatar with the
 // control panel. Owns the RoomSession and one StreamView (canvas + decoder worker) per stream.
-import { routeHash, webSocketUrl, type Route } from '../config';
+import { routeHash, viewHash, webSocketUrl, type Route } from '../config';
 import {
   Codec, RoomSession, type AvatarInfo, type RoomState, type StreamConfig, type VideoChunk,
 } from '../protocol/session';
@@ -161,13 +161,14 @@ export class RoomView {
   // Whether a route can be shown by this view's session (else the page starts a new one).
   sameSession(r: Route): boolean {
     return r.room === this.route.room && r.token === this.route.token && r.codec === this.route.codec &&
-      r.name === this.route.name;
+      r.name === this.route.name && r.clean === this.route.clean;
   }
 
   // Grid <-> focus within the same room keeps the connection.
   applyRoute(route: Route): void {
     this.route = route;
     this.root.classList.toggle('focused', route.avatar !== null);
+    this.root.classList.toggle('clean', route.clean);
     this.session.want(route.avatar ? [route.avatar] : 'all');
     for (const [id, v] of [...this.views]) {
       if (!this.session.subscriptions.has(id)) this.dropView(id, v.avatarId);
@@ -347,6 +348,7 @@ export class RoomView {
       if (a) this.updateTile(t, a);
       if (t.view && focus === t.avatarId) this.enableOrbit(t.view.canvas);
     }
+    if (this.route.clean) return; // the picture alone: no panels, no links
     if (focus && (!this.panel || this.panel.avatarId !== focus)) {
       this.panel?.dispose();
       const avatarId = focus;
@@ -366,7 +368,10 @@ export class RoomView {
       if (a) this.panel.update(this.panelInfo(a));
       this.phonePanel = new PhonePanel(avatarId);
       this.phonePanel.update(this.session.mocap);
-      this.side.replaceChildren(this.phonePanel.el, this.panel.el);
+      const clean = h('a', { id: 'clean-view-link', class: 'button', target: '_blank', rel: 'noopener',
+        href: viewHash({ room: this.route.room, avatar: avatarId, token: this.route.token, codec: this.route.codec }) },
+      'Clean view (OBS browser source)');
+      this.side.replaceChildren(this.phonePanel.el, h('p', { class: 'clean-view' }, clean), this.panel.el);
     } else if (!focus) {
       this.panel?.dispose();
       this.panel = null;
