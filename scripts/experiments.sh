@@ -80,6 +80,15 @@ $EV --train $TRAIN --test $TEST --markdown "$WORK/general.md" --report "$WORK/ge
 
 echo "== alpha sweep (RR and RR+ER, generalisation)" >&2
 ttrain=$((ntrain * FRAMES))
+# The scale alpha acts on: the diagonal of X'X/T of the training input.
+/usr/bin/python3 - $TRAIN > "$WORK/xtx_diag.txt" <<'PY2'
+import sys
+import numpy as np
+x = np.concatenate([np.load(p)["arkit"] for p in sys.argv[1:]])
+d = (x * x).mean(axis=0)
+print(f"mean {d.mean():.3g}, median {np.median(d):.3g}, max {d.max():.3g}; "
+      f"{int((d < 0.1).sum())} of {d.size} below 0.1")
+PY2
 : > "$WORK/alpha.md"
 for al in $ALPHAS; do
   $EV --train $TRAIN --test $TEST --methods rr,rr+er --alpha "$al" --markdown "$WORK/alpha_$al.md" > /dev/null
@@ -134,9 +143,10 @@ PY
     nice -n 10 $S eval $XARGS --drive "$LLF" --markdown "$WORK/cross_llf_timed.md" \
       --title "Cross-identity: a real recording drives subject 2" > "$WORK/cross_llf.txt"
   fi
-  # Drop the timing columns (train ms, predict frames/s: fields 8 and 9).
+  # Drop the timing columns (train ms, predict frames/s: the last two; counted from the end
+  # because the header's escaped "\|expr\|" splits into extra fields).
   for f in "$WORK"/cross_*_timed.md; do
-    awk -F'|' 'BEGIN{OFS="|"} {s=""; for(i=1;i<=NF;i++){ if(i==8||i==9) continue; s=s (s==""&&i==1?"":"|") $i } print s}' "$f" > "${f%_timed.md}.md"
+    awk -F'|' '{s=""; for(i=1;i<=NF;i++){ if(i==NF-2||i==NF-1) continue; s=s (i==1?"":"|") $i } print s}' "$f" > "${f%_timed.md}.md"
   done
 fi
 x1=$(date +%s)
@@ -191,7 +201,8 @@ header=$(head -n 2 "$WORK/general.md")
   echo
   echo "Eq. 2 divides X'X by T, so its alpha = 0.1 is a much stronger ridge than scikit-learn's"
   echo "\`Ridge(alpha)\` on the same data: the equivalent scikit-learn alpha is alpha x T"
-  echo "(T = $ttrain training frames here), shown in each row."
+  echo "(T = $ttrain training frames here), shown in each row. The diagonal of X'X/T of the training"
+  echo "input (the per-channel mean of x^2, the scale alpha competes with) is: $(cat "$WORK/xtx_diag.txt")."
   echo
   echo "$header"
   cat "$WORK/alpha.md"
