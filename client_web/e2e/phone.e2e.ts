@@ -212,6 +212,28 @@ describe('issue 17 fixes', () => {
     }
   });
 
+  it('the stats overlay is off by default (it covered the mouth) and the toggle brings it back', async () => {
+    const { page } = browser;
+    await page.evaluate(() => localStorage.removeItem('splatcast.stats'));
+    await page.goto(`${server.url}/#/room/demo`);
+    await page.reload();
+    await waitFor('frames', async () => framesShown(await pageState(page), 'demo') >= 2, 30_000);
+    const overlay = page.locator('figure.tile[data-avatar="demo"] .stats-overlay');
+    expect(await overlay.isVisible()).toBe(false);
+    expect(await page.locator('#stats-toggle').getAttribute('aria-pressed')).toBe('false');
+    await page.locator('#stats-toggle').click();
+    expect(await overlay.isVisible()).toBe(true);
+    await page.locator('#stats-toggle').click();
+  });
+
+  it('fullscreen shows the picture alone', async () => {
+    const { page } = browser;
+    await page.goto(`${server.url}/#/room/demo/demo`);
+    await page.locator('#fullscreen-button').click();
+    await waitFor('fullscreen', () => page.evaluate(() => document.fullscreenElement?.classList.contains('frame')), 5000);
+    await page.evaluate(() => document.exitFullscreen());
+  });
+
   // Last: it stops the server.
   it('on shutdown the page says it reconnects by itself', async () => {
     const { page } = browser;

@@ -38,6 +38,8 @@ export function h264Supported(codec: string): Promise<boolean> {
   return p;
 }
 
+const STATS_KEY = 'splatcast.stats';
+
 type PendingChunk = [VideoChunk, number, number]; // chunk, capture ms, received ms
 
 export class RoomView {
@@ -54,7 +56,14 @@ export class RoomView {
   private phonePanel: PhonePanel | null = null;
   private readonly recordings: string[] = []; // file names the server reported this session
   serverStats: { framesSent: number; framesDropped: number; queueBytes: number; rttUs: number; serverFps: number } | null = null;
-  private showStats = true;
+  // Off by default (the overlay covers the mouth); the choice is remembered in this browser.
+  private showStats = (() => {
+    try {
+      return localStorage.getItem(STATS_KEY) === '1';
+    } catch {
+      return false;
+    }
+  })();
   private statsTimer = 0;
   readonly views = new Map<number, { view: StreamView; avatarId: string }>();
   // Chunks of streams whose codec support is still being probed (the IDR must not be lost).
@@ -69,11 +78,19 @@ export class RoomView {
     this.errorEl = h('p', { class: 'error', role: 'alert' });
     this.grid = h('section', { class: 'grid', 'aria-label': 'Avatars' });
     this.side = h('div', { class: 'side' });
-    const statsToggle = h('button', { type: 'button', 'aria-pressed': 'true', id: 'stats-toggle' }, 'Stats');
+    const statsToggle = h('button', { type: 'button', 'aria-pressed': String(this.showStats), id: 'stats-toggle' },
+      'Stats');
+    this.root.classList.toggle('hide-stats', !this.showStats);
     statsToggle.addEventListener('click', () => {
       this.showStats = !this.showStats;
+      try {
+        localStorage.setItem(STATS_KEY, this.showStats ? '1' : '0');
+      } catch {
+        // storage refused (private mode): the toggle still works for this page
+      }
       statsToggle.setAttribute('aria-pressed', String(this.showStats));
       this.root.classList.toggle('hide-stats', !this.showStats);
+      this.refreshStats();
     });
     const invite = h('button', { type: 'button', id: 'invite-button' }, 'Copy invite link');
     invite.addEventListener('click', async () => {
@@ -371,7 +388,13 @@ export class RoomView {
       const clean = h('a', { id: 'clean-view-link', class: 'button', target: '_blank', rel: 'noopener',
         href: viewHash({ room: this.route.room, avatar: avatarId, token: this.route.token, codec: this.route.codec }) },
       'Clean view (OBS browser source)');
-      this.side.replaceChildren(this.phonePanel.el, h('p', { class: 'clean-view' }, clean), this.panel.el);
+      const full = h('button', { type: 'button', id: 'fullscreen-button', onclick: () => {
+        const frame = this.tiles.get(avatarId)?.frame;
+        if (document.fullscreenElement) void document.exitFullscreen();
+        else void frame?.requestFullscreen?.().catch(() => {});
+      } }, 'Fullscreen');
+      this.side.replaceChildren(this.phonePanel.el, h('p', { class: 'clean-view button-row' }, full, clean),
+        this.panel.el);
     } else if (!focus) {
       this.panel?.dispose();
       this.panel = null;
