@@ -15,6 +15,7 @@ PACKAGES=(
   libhwy-dev
   libspdlog-dev libcli11-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libopus-dev
   python3 python3-numpy
 )
 

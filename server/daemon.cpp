@@ -452,6 +452,11 @@ class DaemonImpl final : public Daemon,
         return Send(id, r);
       }
       case v1::ClientMessage::kAck: return rooms_->Ack(id, m.ack().frame_id());
+      case v1::ClientMessage::kSendAudio: return ForwardAudio(id, rid, m.send_audio(), now);
+      case v1::ClientMessage::kMuteParticipant: {
+        rooms_->Mute(id, m.mute_participant().session_id(), m.mute_participant().muted(), rid, now);
+        return;
+      }
       case v1::ClientMessage::BODY_NOT_SET: break;
     }
     rooms_->Refuse(id, rid, Refusal::kBadMessage, "empty or unknown ClientMessage body", "empty");
@@ -541,6 +546,22 @@ class DaemonImpl final : public Daemon,
  private:
   void Send(SessionId id, const v1::ServerMessage& m) {
     if (server_) server_->Send(id, Serialize(m));
+  }
+
+  // A selective forwarder: each packet is serialised once and queued for every other participant
+  // in the transport's audio queue (never behind video); nothing is decoded or mixed here.
+  void ForwardAudio(SessionId id, uint32_t rid, const v1::SendAudio& a, int64_t now) {
+    auto to = rooms_->AudioTargets(id, a.avatar_id(), a.opus().size(), rid, now);
+    if (!to || to->empty() || !server_) return;
+    v1::ServerMessage m;
+    auto* p = m.mutable_audio_packet();
+    p->set_session_id(id);
+    p->set_avatar_id(a.avatar_id());
+    p->set_sequence(a.sequence());
+    p->set_capture_time_us(a.capture_time_us());
+    p->set_opus(a.opus());
+    p->set_forward_time_us(NowUs());
+    server_->SendToMany(*to, SerializeAudio(m));
   }
 
   void HandleBlendshapes(SessionId id, uint32_t rid, const v1::SetBlendshapes& b, int64_t now) {

@@ -108,6 +108,13 @@ std::string WriteMetrics(const MetricsSnapshot& m) {
     WriteMetric("splatcast_rate_limited_messages_total", std::string("kind=\"") + rooms::ToString(rooms::MessageKind(k)) + "\"",
                 double(rc.rate_limited[k]), &o);
   }
+  WriteHeader("splatcast_audio_packets_total", "counter",
+              "voice packets: forwarded (once per speaker packet), refused, delivered (per listener), "
+              "dropped (the oldest of a listener's full audio queue)", &o);
+  WriteMetric("splatcast_audio_packets_total", "result=\"forwarded\"", double(rc.audio_forwarded), &o);
+  WriteMetric("splatcast_audio_packets_total", "result=\"refused\"", double(rc.audio_refused), &o);
+  WriteMetric("splatcast_audio_packets_total", "result=\"delivered\"", double(tc.audio_packets_out), &o);
+  WriteMetric("splatcast_audio_packets_total", "result=\"dropped\"", double(tc.audio_packets_dropped), &o);
   one("splatcast_admin_revoked_total", "counter", "sessions whose admin rights ended with a changed admin token", double(rc.admin_revoked));
   WriteHeader("splatcast_room_viewers", "gauge", "viewers per room", &o);
   for (const auto& [rid, n] : m.viewers_per_room) WriteMetric("splatcast_room_viewers", "room=\"" + EscapeLabel(rid) + "\"", double(n), &o);

@@ -11,6 +11,8 @@ rooms::MessageKind KindOf(const v1::ClientMessage& m) {
       return K::kKeyframe;
     case v1::ClientMessage::kPing:
       return K::kPing;
+    case v1::ClientMessage::kSendAudio:
+      return K::kAudio;
     case v1::ClientMessage::kAck:
     case v1::ClientMessage::BODY_NOT_SET:
       return K::kOther;
@@ -85,6 +87,7 @@ v1::RoomState::Event ToProto(rooms::RoomEvent e) {
 void Fill(const rooms::ViewerRef& v, v1::ViewerInfo* out) {
   out->set_session_id(v.id);
   out->set_name(v.name);
+  out->set_muted(v.muted);
 }
 
 }  // namespace
@@ -126,6 +129,14 @@ transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_i
   m.SerializeToArray(out->bytes.data(), int(out->bytes.size()));
   out->stream_id = stream_id;
   out->keyframe = keyframe;
+  return out;
+}
+
+transport::OutMessagePtr SerializeAudio(const v1::ServerMessage& m) {
+  auto out = std::make_shared<transport::OutMessage>();
+  out->bytes.resize(m.ByteSizeLong());
+  m.SerializeToArray(out->bytes.data(), int(out->bytes.size()));
+  out->audio = true;
   return out;
 }
 

@@ -24,6 +24,8 @@ v1::RoomState ToProto(const rooms::RoomSnapshot& s, int width, int height, int f
 // Serialised once, shared by every recipient.
 transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_id = 0,
                                    bool keyframe = false);
+// A voice packet: the transport's audio queue (oldest dropped, sent before video).
+transport::OutMessagePtr SerializeAudio(const v1::ServerMessage& m);
 v1::ServerMessage ErrorMessage(uint32_t request_id, v1::Error::Code code,
                                const std::string& message);
 

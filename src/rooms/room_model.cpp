@@ -22,8 +22,28 @@ const char* ToString(MessageKind kind) {
       return "ping";
     case MessageKind::kOther:
       return "other";
+    case MessageKind::kAudio:
+      return "audio";
   }
   return "other";
+}
+
+const RateLimit& Limits::Of(MessageKind kind) const {
+  switch (kind) {
+    case MessageKind::kState:
+      return state;
+    case MessageKind::kManual:
+      return manual;
+    case MessageKind::kKeyframe:
+      return keyframe;
+    case MessageKind::kPing:
+      return ping;
+    case MessageKind::kAudio:
+      return audio;
+    case MessageKind::kOther:
+      break;
+  }
+  return messages;
 }
 
 Status Limits::Validate() const {
@@ -32,6 +52,7 @@ Status Limits::Validate() const {
                              {&manual, "manual"},
                              {&keyframe, "keyframe"},
                              {&ping, "ping"},
+                             {&audio, "audio"},
                              {&abuse, "abuse"}}) {
     SPLATCAST_RETURN_IF_ERROR(limit->Validate(std::string("rate limit '") + name + "'"));
   }
@@ -57,6 +78,7 @@ struct RoomModel::Room {
   std::string id;
   std::vector<Avatar*> avatars;
   std::map<SessionId, std::string> viewers;  // id -> name
+  bool voice = true;
   // Coalescing: one pending change (or several: kChanged) waits for the next slot.
   bool dirty = false;
   int pending = 0;
@@ -83,6 +105,8 @@ struct RoomModel::Session {
   int protocol_errors = 0;
   int bad_tokens = 0;
   uint32_t last_ack = 0;
+  bool muted = false;
+  int64_t last_audio_error_us = INT64_MIN / 2;
   int64_t rtt_us = 0;
   bool closing = false;  // asked the transport to close it; ignore what still arrives
   TokenBucket messages, kinds[kNumMessageKinds], abuse;
@@ -94,6 +118,7 @@ RoomModel::RoomModel(Limits limits, std::vector<RoomDef> rooms, RoomEvents* even
   for (auto& rd : rooms) {
     auto room = std::make_unique<Room>();
     room->id = rd.id;
+    room->voice = rd.voice;
     for (auto& ad : rd.avatars) {
       auto owned = std::make_unique<Avatar>(Avatar{ad, rd.id, ad.camera});
       Avatar* a = owned.get();
@@ -121,9 +146,9 @@ void RoomModel::Open(SessionId id, const std::string& peer, int64_t now_us) {
   s->peer = peer;
   s->unjoined_since_us = now_us;
   s->messages = TokenBucket(limits_.messages, now_us);
-  const RateLimit* per_kind[kNumMessageKinds] = {&limits_.state, &limits_.manual, &limits_.keyframe,
-                                                 &limits_.ping, &limits_.messages};
-  for (int k = 0; k < kNumMessageKinds; ++k) s->kinds[k] = TokenBucket(*per_kind[k], now_us);
+  for (int k = 0; k < kNumMessageKinds; ++k) {
+    s->kinds[k] = TokenBucket(limits_.Of(MessageKind(k)), now_us);
+  }
   s->abuse = TokenBucket(limits_.abuse, now_us);
   sessions_[id] = std::move(s);
 }
@@ -154,11 +179,7 @@ bool RoomModel::Admit(SessionId id, MessageKind kind, uint32_t request_id, int64
   }
   if (now_us - s->last_rate_error_us >= 1'000'000) {  // tell once a second, not once a message
     s->last_rate_error_us = now_us;
-    const RateLimit& l = kind == MessageKind::kOther      ? limits_.messages
-                         : kind == MessageKind::kState    ? limits_.state
-                         : kind == MessageKind::kManual   ? limits_.manual
-                         : kind == MessageKind::kKeyframe ? limits_.keyframe
-                                                          : limits_.ping;
+    const RateLimit& l = limits_.Of(kind);
     events_->SendError(id, request_id, Refusal::kRateLimited,
                        std::string("rate limited: ") + ToString(kind) + " messages above " +
                            std::to_string(int(l.per_s)) + "/s are dropped");
@@ -443,6 +464,76 @@ void RoomModel::ReleaseHeldLocked(Session& s, int64_t now_us) {
   }
 }
 
+// ------------------------------------------------------------------ voice
+
+std::optional<std::vector<SessionId>> RoomModel::AudioTargets(SessionId id,
+                                                              const std::string& avatar_id,
+                                                              size_t bytes, uint32_t request_id,
+                                                              int64_t now_us) {
+  std::lock_guard lock(mutex_);
+  Session* s = FindLocked(id);
+  if (!s) return std::nullopt;
+  if (s->room.empty()) {
+    ++counters_.audio_refused;
+    RefuseLocked(*s, request_id, Refusal::kNotInRoom, "send_audio: join a room first", "audio");
+    return std::nullopt;
+  }
+  if (bytes == 0 || bytes > limits_.max_audio_bytes) {
+    ++counters_.audio_refused;
+    RefuseLocked(*s, request_id, Refusal::kInvalidArgument,
+                 "send_audio: an Opus packet is 1.." + std::to_string(limits_.max_audio_bytes) +
+                     " bytes, got " + std::to_string(bytes),
+                 "audio");
+    return std::nullopt;
+  }
+  if (!avatar_id.empty() && !AvatarOfRoomLocked(*s, avatar_id, request_id, "send_audio")) {
+    ++counters_.audio_refused;
+    return std::nullopt;
+  }
+  Room& room = *rooms_[s->room];
+  if (!room.voice || s->muted) {
+    // A client may not have seen the change yet: drop without counting it as misbehaviour, and
+    // say why once a second.
+    ++counters_.audio_refused;
+    if (now_us - s->last_audio_error_us >= 1'000'000) {
+      s->last_audio_error_us = now_us;
+      events_->SendError(id, request_id, Refusal::kPermissionDenied,
+                         !room.voice ? "send_audio: voice is off in room '" + room.id + "'"
+                                     : "send_audio: an admin muted you");
+    }
+    return std::nullopt;
+  }
+  std::vector<SessionId> to;
+  for (const auto& [vid, name] : room.viewers) {
+    if (vid != id) to.push_back(vid);
+  }
+  ++counters_.audio_forwarded;
+  return to;
+}
+
+bool RoomModel::Mute(SessionId id, SessionId target, bool muted, uint32_t request_id,
+                     int64_t now_us) {
+  std::lock_guard lock(mutex_);
+  Session* s = FindLocked(id);
+  if (!s) return false;
+  if (!MayControlLocked(*s)) {
+    RefuseLocked(*s, request_id, Refusal::kPermissionDenied,
+                 "mute_participant: needs the admin token (JoinRoom.admin_token)", "not_admin");
+    return false;
+  }
+  auto it = sessions_.find(target);
+  if (s->room.empty() || it == sessions_.end() || it->second->room != s->room) {
+    RefuseLocked(*s, request_id, Refusal::kInvalidArgument,
+                 "mute_participant: session " + std::to_string(target) + " is not in your room",
+                 "argument");
+    return false;
+  }
+  if (it->second->muted == muted) return true;
+  it->second->muted = muted;
+  ChangedLocked(*rooms_[s->room], RoomEvent::kChanged, {}, 0, now_us);
+  return true;
+}
+
 void RoomModel::SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording,
                                 int64_t now_us) {
   std::lock_guard lock(mutex_);
@@ -500,7 +591,10 @@ RoomSnapshot RoomModel::SnapshotLocked(const Room& room, RoomEvent event,
     }
     rs.avatars.push_back(std::move(v));
   }
-  for (const auto& [vid, name] : room.viewers) rs.viewers.push_back({vid, name});
+  for (const auto& [vid, name] : room.viewers) {
+    auto it = sessions_.find(vid);
+    rs.viewers.push_back({vid, name, it != sessions_.end() && it->second->muted});
+  }
   return rs;
 }
 

@@ -55,6 +55,7 @@ Status ServerOptions::Validate() const {
   if (max_queue_bytes < 64 * 1024) return bad("max_queue_bytes below 64 KiB");
   if (max_queued_frames < 1) return bad("max_queued_frames below 1");
   if (max_queued_control < 8) return bad("max_queued_control below 8");
+  if (max_queued_audio < 1) return bad("max_queued_audio below 1");
   if (stall_timeout_ms < 100) return bad("stall_timeout_ms below 100");
   if (socket_send_buffer_bytes != 0 && (socket_send_buffer_bytes < 4096 || socket_send_buffer_bytes > (64 << 20))) {
     return bad("socket_send_buffer_bytes outside 4 KiB..64 MiB (or 0)");
@@ -111,6 +112,7 @@ struct Session {
   lws* wsi = nullptr;
   // Shared with producers (under mutex_).
   std::deque<OutMessagePtr> queue;
+  std::deque<OutMessagePtr> audio;  // voice: never waits behind the queue above
   size_t queued_video_bytes = 0;
   size_t queued_bytes = 0;
   int queued_control = 0;
@@ -424,7 +426,17 @@ class LwsServer final : public WebSocketServer {
   // --- producer side (mutex_ held) ---
   void Enqueue(Session& s, const OutMessagePtr& m, int64_t now, std::vector<uint32_t>* need_keyframe) {
     if (s.close_pending || s.killed) return;
-    if (s.queue.empty() && !s.current) s.waiting_since_us = now;
+    if (s.queue.empty() && s.audio.empty() && !s.current) s.waiting_since_us = now;
+    if (m->audio) {  // late voice is useless: drop the oldest rather than wait or grow
+      if (int(s.audio.size()) >= options_.max_queued_audio) {
+        s.queued_bytes -= s.audio.front()->bytes.size();
+        s.audio.pop_front();
+        ++counters_.audio_packets_dropped;
+      }
+      s.queued_bytes += m->bytes.size();
+      s.audio.push_back(m);
+      return;
+    }
     if (m->stream_id == 0) {
       if (s.queued_control >= options_.max_queued_control) {
         // A client that reads nothing at all: give up on it rather than buffer forever.
@@ -601,6 +613,12 @@ class LwsServer final : public WebSocketServer {
       if (it == sessions_.end()) return -1;
       Session& s = *it->second;
       if (s.killed) return -1;
+      if (!s.current && !s.audio.empty()) {  // between messages, voice goes first
+        s.current = s.audio.front();
+        s.audio.pop_front();
+        s.offset = 0;
+        s.queued_bytes -= s.current->bytes.size();
+      }
       if (!s.current) {
         if (s.queue.empty()) {
           if (s.close_pending) {
@@ -646,14 +664,16 @@ class LwsServer final : public WebSocketServer {
       if (s.offset >= total) {
         ++counters_.messages_out;
         ++s.stats.messages_sent;
-        if (msg->stream_id != 0) {
+        if (msg->audio) {
+          ++counters_.audio_packets_out;
+        } else if (msg->stream_id != 0) {
           ++counters_.video_frames_out;
           ++s.stats.video_frames_sent;
         }
         s.current.reset();
         s.offset = 0;
       }
-      more = s.current || !s.queue.empty() || s.close_pending;
+      more = s.current || !s.queue.empty() || !s.audio.empty() || s.close_pending;
     }
     if (more) lws_callback_on_writable(wsi);
     return 0;
@@ -684,7 +704,7 @@ class LwsServer final : public WebSocketServer {
     std::lock_guard lock(mutex_);
     for (auto& [id, s] : sessions_) {
       if (s->killed) continue;
-      bool pending = s->current || !s->queue.empty();
+      bool pending = s->current || !s->queue.empty() || !s->audio.empty();
       if (pending && now - s->waiting_since_us > int64_t(options_.stall_timeout_ms) * 1000) {
         SPLATCAST_LOG_WARN("transport", "session {}: no progress for {} ms with {} bytes queued: dropping it",
                            id, (now - s->waiting_since_us) / 1000, s->queued_bytes);

@@ -37,3 +37,11 @@ splatcast_add_test(NAME server_hostile_test
   DEPS splatcast_integration_support splatcast::client splatcast::dataset splatcast::arkit
   LABELS integration)
 add_dependencies(server_hostile_test splatcastd)
+
+# Voice: the test makes and checks real Opus packets (the server itself never decodes them).
+pkg_check_modules(OPUS REQUIRED IMPORTED_TARGET opus)
+splatcast_add_test(NAME server_voice_test
+  SOURCES server_voice_test.cpp
+  DEPS splatcast_integration_support splatcast::client PkgConfig::OPUS
+  LABELS integration)
+add_dependencies(server_voice_test splatcastd)

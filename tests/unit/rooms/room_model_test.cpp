@@ -359,6 +359,54 @@ TEST_F(RoomModelTest, ReportedRoundTripIsKeptPerSessionAndNonsenseIgnored) {
   model_.ReportRtt(99, 10);  // an unknown session is ignored
 }
 
+TEST_F(RoomModelTest, VoiceGoesToTheOthersInTheRoom) {
+  model_.Open(9, "p", now_);
+  EXPECT_FALSE(model_.AudioTargets(9, "", 60, 0, now_)) << "not joined";
+  EXPECT_EQ(ev_.ErrorsTo(9, Refusal::kNotInRoom), 1u);
+  Joined(1, "alice");
+  Joined(2, "bob");
+  Joined(3, "carol");
+  auto to = model_.AudioTargets(1, "a", 60, 0, now_);
+  ASSERT_TRUE(to);
+  EXPECT_EQ(*to, (std::vector<SessionId>{2, 3}));
+  EXPECT_FALSE(model_.AudioTargets(1, "a", 2000, 0, now_)) << "larger than any Opus packet";
+  EXPECT_FALSE(model_.AudioTargets(1, "c", 60, 0, now_)) << "an avatar of another room";
+  EXPECT_EQ(model_.Counters().audio_forwarded, 1u);
+}
+
+TEST_F(RoomModelTest, AMutedSpeakerIsDroppedToldOnceASecondAndNotClosed) {
+  Secrets s;
+  s.admin_token = "the-admin-token-0123";
+  model_.ApplySecrets(s, now_);
+  Joined(1, "admin", "the-admin-token-0123");
+  Joined(2, "loud");
+  EXPECT_FALSE(model_.Mute(2, 1, true, 0, now_)) << "only an admin mutes";
+  ASSERT_TRUE(model_.Mute(1, 2, true, 0, now_));
+  EXPECT_TRUE(model_.Snapshot("main").viewers[1].muted);
+  const size_t before = ev_.ErrorsTo(2, Refusal::kPermissionDenied);
+  for (int i = 0; i < 100; ++i) {  // two seconds of a client that has not noticed
+    now_ += 20'000;
+    EXPECT_FALSE(model_.AudioTargets(2, "", 60, 0, now_));
+  }
+  EXPECT_EQ(ev_.ErrorsTo(2, Refusal::kPermissionDenied) - before, 2u);
+  EXPECT_FALSE(ev_.Closed(2));
+  ASSERT_TRUE(model_.Mute(1, 2, false, 0, now_));
+  EXPECT_TRUE(model_.AudioTargets(2, "", 60, 0, now_));
+}
+
+TEST(RoomModelVoice, ARoomWithoutVoiceForwardsNothing) {
+  Recorder ev;
+  RoomDef quiet{"quiet", {AvatarDef{"q", "Q", {{1, Codec::kH264}}, {}}}, false};
+  RoomModel model(Limits{}, {quiet}, &ev);
+  for (SessionId id : {1, 2}) {
+    model.Open(id, "p", 0);
+    model.Join(id, JoinRequest{"quiet", "", "", "x", std::nullopt}, 0, 0);
+  }
+  EXPECT_FALSE(model.AudioTargets(1, "", 60, 0, 0));
+  EXPECT_EQ(ev.ErrorsTo(1, Refusal::kPermissionDenied), 1u);
+  EXPECT_EQ(model.Counters().audio_refused, 1u);
+}
+
 TEST(SafeText, ReplacesInvalidBytesAndNeverSplitsACharacter) {
   EXPECT_TRUE(core::IsValidUtf8("h\xC3\xA9llo \xF0\x9F\x98\x80"));
   EXPECT_FALSE(core::IsValidUtf8("\xC3"));

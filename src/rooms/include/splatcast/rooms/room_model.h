@@ -44,6 +44,7 @@ struct AvatarDef {
 struct RoomDef {
   std::string id;
   std::vector<AvatarDef> avatars;
+  bool voice = true;  // participants may send audio
 };
 
 // Who may join a room, and who is an admin; replaced as a whole on reload.
@@ -56,6 +57,7 @@ struct Secrets {
 struct ViewerRef {
   SessionId id = 0;  // 0 = nobody
   std::string name;
+  bool muted = false;  // an admin muted this participant's voice
 };
 
 struct AvatarView {
@@ -92,8 +94,8 @@ enum class Refusal {
 };
 
 // Rate-limit classes of client messages.
-enum class MessageKind { kState, kManual, kKeyframe, kPing, kOther };
-inline constexpr int kNumMessageKinds = 5;
+enum class MessageKind { kState, kManual, kKeyframe, kPing, kOther, kAudio };
+inline constexpr int kNumMessageKinds = 6;
 const char* ToString(MessageKind kind);
 
 struct Limits {
@@ -102,6 +104,7 @@ struct Limits {
   RateLimit manual{90, 180};       // set_blendshapes (a replay from the page sends 60/s)
   RateLimit keyframe{4, 8};
   RateLimit ping{10, 20};
+  RateLimit audio{60, 100};       // SendAudio: 50 packets/s of 20 ms, plus jitter
   // Dropped messages also drain this bucket; once it is empty the session is closed (1008).
   RateLimit abuse{60, 500};
   int64_t join_timeout_us = 10'000'000;      // an unjoined session is closed after this
@@ -109,6 +112,8 @@ struct Limits {
   int max_protocol_errors = 20;              // refused requests before the session is closed
   int max_bad_tokens = 5;                    // failed joins before the session is closed
   size_t max_name_bytes = 64;
+  size_t max_audio_bytes = 1275;  // the largest Opus packet (RFC 6716)
+  const RateLimit& Of(MessageKind kind) const;  // kOther: `messages`
   Status Validate() const;
 };
 
@@ -142,6 +147,8 @@ struct ModelCounters {
   uint64_t closed_rate_limit = 0;
   uint64_t closed_join_timeout = 0;
   uint64_t admin_revoked = 0;
+  uint64_t audio_forwarded = 0;  // packets handed on (to any number of listeners)
+  uint64_t audio_refused = 0;    // muted, voice off, too large or not joined
 };
 
 struct SessionInfo {
@@ -194,6 +201,16 @@ class RoomModel {
   // Gives the avatar back to mocap (its holder or an admin); true when it was held.
   bool ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id,
                      int64_t now_us);
+  // ---- voice
+  // Who hears a SendAudio of `bytes` from this session: the room's other participants. nullopt:
+  // refused (not joined, voice off, muted, too large, unknown avatar); the sender is told at most
+  // once a second, and a muted client that keeps sending is not counted as misbehaving.
+  std::optional<std::vector<SessionId>> AudioTargets(SessionId id, const std::string& avatar_id,
+                                                     size_t bytes, uint32_t request_id,
+                                                     int64_t now_us);
+  // Admin (or anyone when no admin token is set): mutes or unmutes a participant of its room.
+  bool Mute(SessionId id, SessionId target, bool muted, uint32_t request_id, int64_t now_us);
+
   // Liveness and recording, as the daemon sees them; a change reaches the room (coalesced).
   void SetAvatarStatus(const std::string& avatar_id, bool mocap_live, bool recording,
                        int64_t now_us);

@@ -31,8 +31,9 @@ using SessionId = uint64_t;
 // One complete outbound WebSocket binary message, shared (never copied) between sessions.
 struct OutMessage {
   std::vector<uint8_t> bytes;
-  uint32_t stream_id = 0;  // 0: control message; otherwise a video frame of that stream
+  uint32_t stream_id = 0;  // 0: control (or audio) message; otherwise a video frame of that stream
   bool keyframe = false;   // video: a lagging session may resume here
+  bool audio = false;      // a voice packet: its own small queue, oldest dropped, sent before video
 };
 using OutMessagePtr = std::shared_ptr<const OutMessage>;
 
@@ -76,6 +77,7 @@ struct ServerOptions {
   size_t max_queue_bytes = 2 * 1024 * 1024;  // per session, queued video not yet started
   int max_queued_frames = 6;              // per session and stream
   int max_queued_control = 512;           // per session
+  int max_queued_audio = 25;              // per session: voice packets (0.5 s of 20 ms frames)
   int stall_timeout_ms = 3000;            // queued data but no progress for this long: drop
   // SO_SNDBUF of each WebSocket: a small kernel buffer keeps the bounded per-session queue (not
   // megabytes of stale video in the kernel) in charge of a slow client's lag. 0 = kernel default.
@@ -108,6 +110,8 @@ struct ServerCounters {
   uint64_t bytes_out = 0;
   uint64_t video_frames_out = 0;
   uint64_t video_frames_dropped = 0;   // lag: skipped to the next keyframe
+  uint64_t audio_packets_out = 0;
+  uint64_t audio_packets_dropped = 0;  // the oldest of a full audio queue
   uint64_t http_requests = 0;
   uint64_t http_errors = 0;            // answered 4xx: bad path or method, not found, forbidden
   uint64_t queued_bytes = 0;           // sum over sessions now
