@@ -90,6 +90,8 @@ const std::vector<Scalar>& Scalars() {
       Make("limits.keyframe_burst", "float", "8", "per session: burst of RequestKeyframe", &ServerConfig::rate_keyframe_burst, ToFloat),
       Make("limits.ping_per_s", "float", "10", "per session: Ping per second", &ServerConfig::rate_ping_per_s, ToFloat),
       Make("limits.ping_burst", "float", "20", "per session: burst of Ping", &ServerConfig::rate_ping_burst, ToFloat),
+      Make("limits.audio_per_s", "float", "60", "per session: SendAudio packets per second (20 ms Opus frames are 50)", &ServerConfig::rate_audio_per_s, ToFloat),
+      Make("limits.audio_burst", "float", "100", "per session: burst of SendAudio", &ServerConfig::rate_audio_burst, ToFloat),
       Make("limits.abuse_per_s", "float", "60", "dropped messages per second a session may keep sending; past abuse_burst more, it is closed (1008)", &ServerConfig::rate_abuse_per_s, ToFloat),
       Make("limits.abuse_burst", "float", "500", "dropped messages beyond the abuse rate before the session is closed", &ServerConfig::rate_abuse_burst, ToFloat),
       Make("render.fps", "int", "30", "frames per second per avatar (30 or 60 typical)", &ServerConfig::fps, ToInt),
@@ -133,6 +135,7 @@ const std::vector<ConfigKey>& ListKeys() {
       {"rooms[].id", "string", "(required)", "room name clients join"},
       {"rooms[].token", "string", "\"\"", "static token JoinRoom may carry (\"\" and no key = open)"},
       {"rooms[].token_key_file", "string", "\"\"", "HMAC key whose signed tokens open this room (\"\" = server.token_key_file)"},
+      {"rooms[].voice", "bool", "true", "participants may talk (SendAudio is forwarded to the room)"},
       {"rooms[].avatars[].id", "string", "(required)", "avatar id, unique in the process"},
       {"rooms[].avatars[].name", "string", "= id", "display name"},
       {"rooms[].avatars[].source", "string", "synthetic", "synthetic (test pattern) or avatar (Gaussian avatar)"},
@@ -219,6 +222,11 @@ Status ParseRoom(const YAML::Node& n, const std::string& where, RoomConfig* out)
     if (k == "id") out->id = Str(it->second);
     else if (k == "token") out->token = Str(it->second);
     else if (k == "token_key_file") out->token_key_file = Str(it->second);
+    else if (k == "voice") {
+      auto b = ToBool(Str(it->second));
+      if (!b) return Unexpected(Bad("", where + ".voice", b.error().message));
+      out->voice = *b;
+    }
     else if (k == "avatars") {
       if (!it->second.IsSequence()) return Unexpected(Bad("", where + ".avatars", "expected a list"));
       for (size_t i = 0; i < it->second.size(); ++i) {
@@ -314,6 +322,7 @@ Status ServerConfig::Validate() const {
                                    {"manual", rate_manual_per_s, rate_manual_burst},
                                    {"keyframe", rate_keyframe_per_s, rate_keyframe_burst},
                                    {"ping", rate_ping_per_s, rate_ping_burst},
+                                   {"audio", rate_audio_per_s, rate_audio_burst},
                                    {"abuse", rate_abuse_per_s, rate_abuse_burst}}) {
     if (!(rate > 0) || !(burst >= 1)) return bad(std::string("limits.") + name + "_per_s", "need a rate above 0 and a burst of at least 1");
   }

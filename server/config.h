@@ -30,6 +30,7 @@ struct RoomConfig {
   std::string id;
   std::string token;           // static token ("" = none)
   std::string token_key_file;  // HMAC key for signed join tokens ("" = server.token_key_file)
+  bool voice = true;           // participants may send audio
   std::vector<AvatarConfig> avatars;
   bool operator==(const RoomConfig&) const = default;
 };
@@ -83,6 +84,7 @@ struct ServerConfig {
   float rate_manual_per_s = 90, rate_manual_burst = 180;
   float rate_keyframe_per_s = 4, rate_keyframe_burst = 8;
   float rate_ping_per_s = 10, rate_ping_burst = 20;
+  float rate_audio_per_s = 60, rate_audio_burst = 100;
   float rate_abuse_per_s = 60, rate_abuse_burst = 500;
   // render.*
   int fps = 30;

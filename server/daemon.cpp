@@ -63,6 +63,7 @@ rooms::Limits LimitsOf(const ServerConfig& c) {
   l.manual = {c.rate_manual_per_s, c.rate_manual_burst};
   l.keyframe = {c.rate_keyframe_per_s, c.rate_keyframe_burst};
   l.ping = {c.rate_ping_per_s, c.rate_ping_burst};
+  l.audio = {c.rate_audio_per_s, c.rate_audio_burst};
   l.abuse = {c.rate_abuse_per_s, c.rate_abuse_burst};
   l.join_timeout_us = int64_t(c.join_timeout_s) * 1'000'000;
   l.room_state_interval_us = int64_t(c.room_state_interval_ms) * 1000;
@@ -107,7 +108,7 @@ class DaemonImpl final : public Daemon,
     uint32_t next_stream = 1;
     std::vector<rooms::RoomDef> room_defs;
     for (const auto& rc : config_.rooms) {
-      rooms::RoomDef rd{rc.id, {}};
+      rooms::RoomDef rd{rc.id, {}, rc.voice};
       for (const auto& ac : rc.avatars) {
         auto a = std::make_unique<AvatarState>();
         a->config = ac;
