@@ -45,8 +45,16 @@ rm -rf "$WORK"
 mkdir -p "$WORK"
 t0=$(date +%s)
 commit=$(git -C "$HERE/.." rev-parse --short HEAD 2>/dev/null || echo unknown)
-if [ -n "$(git -C "$HERE/.." status --porcelain --untracked-files=no -- src tools scripts/experiments.sh scripts/experiments_ci.sh 2>/dev/null)" ]; then
-  commit="$commit (with uncommitted changes in src/, tools/ or the experiment scripts)"
+# Uncommitted changes to what the numbers depend on (the modules the mapper, the benchmark and
+# the renderer are built from, the CLI commands and these scripts) are named in the stamp;
+# other people's work in the same tree (server, rooms, transport, web client) is not.
+inputs="src/core src/arkit src/formats src/flame src/mapper src/dataset src/synth src/image \
+  src/scene src/render src/avatar tools/splatcast/cmd_mapper.cpp tools/splatcast/cmd_synth.cpp \
+  scripts/experiments.sh scripts/experiments_ci.sh"
+# shellcheck disable=SC2086
+dirty=$(git -C "$HERE/.." status --porcelain --untracked-files=no -- $inputs 2>/dev/null | awk '{print $2}' | tr '\n' ' ')
+if [ -n "$dirty" ]; then
+  commit="$commit, with uncommitted changes in: ${dirty% }"
 fi
 cmdline="FRAMES=$FRAMES SUBJECTS=$SUBJECTS EPOCHS=$EPOCHS PERFORMER=$PERFORMER CROSS=$CROSS XFRAMES=$XFRAMES XSIZE=$XSIZE scripts/experiments.sh"
 ntrain=$((SUBJECTS * 2 / 3))
