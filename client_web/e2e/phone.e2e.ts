@@ -234,6 +234,19 @@ describe('issue 17 fixes', () => {
     await page.evaluate(() => document.exitFullscreen());
   });
 
+  it('picture-in-picture shows the avatar in a floating window', async () => {
+    const { page } = browser;
+    await page.goto(`${server.url}/#/room/demo/demo`);
+    await waitFor('frames', async () => framesShown(await pageState(page), 'demo') >= 2, 30_000);
+    await page.locator('#pip-button').click();
+    const w = await waitFor('the floating window', () => page.evaluate(() =>
+      (document.pictureInPictureElement as HTMLVideoElement | null)?.videoWidth), 5000);
+    expect(w).toBeGreaterThan(100);
+    await page.locator('#pip-button').click();
+    await waitFor('closed', () => page.evaluate(() => document.pictureInPictureElement === null &&
+      document.querySelector('video.pip-source') === null), 5000);
+  });
+
   // Last: it stops the server.
   it('on shutdown the page says it reconnects by itself', async () => {
     const { page } = browser;

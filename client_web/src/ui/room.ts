@@ -393,13 +393,43 @@ export class RoomView {
         if (document.fullscreenElement) void document.exitFullscreen();
         else void frame?.requestFullscreen?.().catch(() => {});
       } }, 'Fullscreen');
-      this.side.replaceChildren(this.phonePanel.el, h('p', { class: 'clean-view button-row' }, full, clean),
+      const pip = document.pictureInPictureEnabled
+        ? h('button', { type: 'button', id: 'pip-button', onclick: () => void this.togglePip(avatarId) },
+          'Picture-in-picture')
+        : null;
+      this.side.replaceChildren(this.phonePanel.el, h('p', { class: 'clean-view button-row' }, full, pip, clean),
         this.panel.el);
     } else if (!focus) {
       this.panel?.dispose();
       this.panel = null;
       this.phonePanel = null;
       this.side.replaceChildren();
+    }
+  }
+
+  // The picture in a floating window (where the browser allows it): the canvas as a video stream.
+  private async togglePip(avatarId: string): Promise<void> {
+    if (document.pictureInPictureElement) {
+      await document.exitPictureInPicture().catch(() => {});
+      return;
+    }
+    const canvas = this.tiles.get(avatarId)?.view?.canvas;
+    if (!canvas) return;
+    const stream = canvas.captureStream(30);
+    const video = h('video', { class: 'pip-source', muted: true, playsinline: true }) as HTMLVideoElement;
+    video.muted = true;
+    video.srcObject = stream;
+    document.body.append(video);
+    const done = () => {
+      for (const t of stream.getTracks()) t.stop();
+      video.remove();
+    };
+    video.addEventListener('leavepictureinpicture', done, { once: true });
+    try {
+      await video.play();
+      await video.requestPictureInPicture();
+    } catch {
+      done();
     }
   }
 
