@@ -102,6 +102,9 @@ Status Viewer::Handle(const v1::ServerMessage& m, int64_t now_us, std::optional<
     case v1::ServerMessage::kWelcome: welcome_ = m.welcome(); break;
     case v1::ServerMessage::kRoomState: room_ = m.room_state(); break;
     case v1::ServerMessage::kError: errors_.push_back(m.error()); break;
+    case v1::ServerMessage::kAudioPacket:
+      if (options_.keep_audio) audio_.push_back(m.audio_packet());
+      break;
     case v1::ServerMessage::kStreamConfig: {
       const auto& c = m.stream_config();
       configs_[c.stream_id()] = c;

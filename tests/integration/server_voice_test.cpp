@@ -129,7 +129,15 @@ TEST(ServerVoice, PacketsReachTheOthersInOrderOnTimeAndIntactWhileOneListenerSta
     std::string bytes = j.SerializeAsString();
     ASSERT_TRUE((*stalled)->SendBinary(std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size())));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // And `splatcast client --audio-out` keeps what was said.
+  const fs::path ogg = dir / "said.ogg";
+  std::string client_out;
+  std::thread archiver([&] {
+    client_out = RunCommandOutput((BinaryDir() / "tools" / "splatcast").string() + " client ws://127.0.0.1:" +
+                                  std::to_string(port) + " --room meeting --seconds 5 --no-decode --audio-out " +
+                                  ogg.string() + " 2>&1");
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
 
   const auto packets = TonePackets(150);  // 3 s
   std::vector<std::string> got;
@@ -171,6 +179,19 @@ TEST(ServerVoice, PacketsReachTheOthersInOrderOnTimeAndIntactWhileOneListenerSta
               got.size(), packets.size(), p50, p99, share);
   EXPECT_LT(p99, 100.0) << "a stalled listener and the video do not delay the voice";
   EXPECT_GT(share, 0.8) << "the listener decodes the tone that was sent";
+
+  archiver.join();
+  EXPECT_NE(client_out.find("150 voice packet(s) from 1 speaker(s)"), std::string::npos) << client_out;
+  int status = 0;
+  std::string probe = RunCommandOutput("ffprobe -v error -show_entries stream=codec_name,sample_rate,channels "
+                                       "-show_entries format=duration -of csv=p=0 '" + ogg.string() + "' 2>&1",
+                                       &status);
+  if (status == 0 || probe.find("not found") == std::string::npos) {
+    std::printf("ffprobe said.ogg: %s", probe.c_str());
+    EXPECT_NE(probe.find("opus,48000,1"), std::string::npos) << probe;
+    double seconds = std::atof(probe.substr(probe.rfind('\n', probe.size() - 2) + 1).c_str());
+    EXPECT_NEAR(seconds, 3.0, 0.15) << "150 packets of 20 ms on the capture clock";
+  }
 
   std::string metrics = HttpGet(port, "/metrics");
   EXPECT_GE(MetricValue(metrics, "splatcast_audio_packets_total{result=\"forwarded\"}"), 150);

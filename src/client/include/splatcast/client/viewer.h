@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <splatcast/client/websocket_client.h>
@@ -29,6 +30,7 @@ struct ViewerOptions {
   bool decode = true;          // false: count frames only (cheap, for 100-viewer runs)
   int recv_buffer_bytes = 0;   // > 0: shrink SO_RCVBUF
   int64_t read_bytes_per_s = 0;  // > 0: read no faster (a viewer behind a slow link)
+  bool keep_audio = false;       // collect AudioPackets for TakeAudio() (else they are dropped)
   int timeout_ms = 3000;
 };
 
@@ -75,6 +77,8 @@ class Viewer {
   const core::Image& last_image(uint32_t stream_id) const;  // empty until decoded
   const v1::RoomState& room_state() const { return room_; }
   const std::vector<v1::Error>& errors() const { return errors_; }
+  // The voice packets received since the last call (with ViewerOptions::keep_audio).
+  std::vector<v1::AudioPacket> TakeAudio() { return std::exchange(audio_, {}); }
   const std::map<uint32_t, v1::StreamConfig>& stream_configs() const { return configs_; }
   const std::map<uint32_t, StreamCounters>& counters() const { return counters_; }
   const v1::Welcome& welcome() const { return welcome_; }
@@ -88,6 +92,7 @@ class Viewer {
   v1::Welcome welcome_;
   v1::RoomState room_;
   std::vector<v1::Error> errors_;
+  std::vector<v1::AudioPacket> audio_;
   std::map<uint32_t, v1::StreamConfig> configs_;
   std::map<uint32_t, StreamCounters> counters_;
   std::map<uint32_t, std::unique_ptr<encode::VideoDecoder>> decoders_;
