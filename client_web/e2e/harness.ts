@@ -2,7 +2,7 @@
 // starts and stops itself, and Debian's Chromium, headless, with a fresh profile, driven by
 // playwright-core.
 import { spawn, type ChildProcess } from 'node:child_process';
-import { createWriteStream, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { copyFileSync, createWriteStream, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { createSocket } from 'node:dgram';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
@@ -308,4 +308,15 @@ export function recordingCsv(names: readonly string[], seconds: number, fps: num
       ...names.map((k) => (w[k] ?? 0).toFixed(4))].join(','));
   }
   return rows.join('\n') + '\n';
+}
+
+// A screenshot into e2e/out/, and with E2E_SCREENSHOTS=1 also into docs/images/ for the README.
+export async function saveScreenshot(page: Page, name: string): Promise<void> {
+  const path = join(OUT_DIR, name);
+  await page.screenshot({ path });
+  if (process.env.E2E_SCREENSHOTS === '1') {
+    const dir = join(REPO_ROOT, 'docs', 'images');
+    mkdirSync(dir, { recursive: true });
+    copyFileSync(path, join(dir, name));
+  }
 }

@@ -8,7 +8,8 @@ import jsQR from 'jsqr';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { BLENDSHAPE_NAMES } from '../src/arkit/blendshapes';
 import {
-  Daemon, OUT_DIR, demoConfig, framesShown, freeUdpPort, launchBrowser, pageState, recordingCsv, sleep, waitFor,
+  Daemon, OUT_DIR, demoConfig, framesShown, freeUdpPort, launchBrowser, pageState, recordingCsv, saveScreenshot, sleep,
+  waitFor,
   type Browser,
 } from './harness';
 
@@ -82,6 +83,11 @@ describe('connect your phone', () => {
     await waitFor('the phone listed with its packet rate', async () =>
       /[1-9]\d* packets\/s/.test((await sender.textContent().catch(() => '')) ?? ''), 5000);
     expect(await page.locator('#mocap-driver').getAttribute('data-driver')).toBe('PHONE');
+    await saveScreenshot(page, 'phone-panel.png');
+    await page.setViewportSize({ width: 390, height: 844 });
+    await sleep(1200);
+    await saveScreenshot(page, 'phone-panel-390.png');
+    await page.setViewportSize({ width: 1280, height: 900 });
     await stop(p);
     const t0 = Date.now();
     await waitFor('idle again', async () => (await driverOf('demo'))?.driver === 'IDLE_ANIMATION', 8000);
@@ -192,6 +198,12 @@ describe('issue 17 fixes', () => {
       await waitFor('four tiles', async () => (await page.locator('figure.tile').count()) === 4);
       const bar = await page.locator('.topbar').boundingBox();
       expect(bar!.height).toBeLessThan(60);
+      for (const sel of ['.room-title', '.conn', '#stats-toggle', '#invite-button', '#leave-link']) {
+        const b = (await page.locator(sel).boundingBox())!;
+        expect(b.x, `${sel} in view`).toBeGreaterThanOrEqual(0);
+        expect(b.x + b.width, `${sel} in view`).toBeLessThanOrEqual(390);
+        expect(b.width, `${sel} not squeezed away`).toBeGreaterThan(20);
+      }
       const xs = new Set<number>();
       for (const t of await page.locator('figure.tile').all()) xs.add(Math.round((await t.boundingBox())!.x));
       expect(xs.size).toBe(2);

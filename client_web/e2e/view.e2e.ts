@@ -1,7 +1,7 @@
 // The clean view for OBS (#/view/<room>/<avatar>): the avatar's picture alone, no UI, on the
 // background colour the server renders for that avatar (rooms[].avatars[].background).
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { Daemon, demoConfig, framesShown, launchBrowser, pageState, waitFor, type Browser } from './harness';
+import { Daemon, demoConfig, framesShown, launchBrowser, pageState, saveScreenshot, waitFor, type Browser } from './harness';
 
 let server: Daemon;
 let browser: Browser;
@@ -42,6 +42,7 @@ describe('clean view', () => {
       return [img.data[i], img.data[i + 1], img.data[i + 2]];
     });
     console.log(`clean view corner pixel: ${corner}`);
+    await saveScreenshot(page, 'clean-view.png');
     expect(corner).not.toBeNull();
     const [r, g, b] = corner!;
     expect(g).toBeGreaterThan(200);

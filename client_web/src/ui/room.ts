@@ -92,7 +92,9 @@ export class RoomView {
       this.root.classList.toggle('hide-stats', !this.showStats);
       this.refreshStats();
     });
-    const invite = h('button', { type: 'button', id: 'invite-button' }, 'Copy invite link');
+    // "Copy invite link", shortened to "Invite" on a phone (the words in .long hide there).
+    const inviteLabel = () => [h('span', { class: 'long' }, 'Copy '), 'invite', h('span', { class: 'long' }, ' link')];
+    const invite = h('button', { type: 'button', id: 'invite-button' }, ...inviteLabel());
     invite.addEventListener('click', async () => {
       const link = `${location.origin}${location.pathname}${routeHash({ room: this.route.room, avatar: null,
         token: this.route.token })}`;
@@ -102,7 +104,7 @@ export class RoomView {
       } catch {
         window.prompt('Invite link', link);
       }
-      setTimeout(() => (invite.textContent = 'Copy invite link'), 2000);
+      setTimeout(() => invite.replaceChildren(...inviteLabel()), 2000);
     });
     root.replaceChildren(
       h('header', { class: 'topbar' },
