@@ -16,6 +16,7 @@
 #   XFRAMES / XSIZE   frames and image side of those renders (150 / 128)
 #   LLF       a real Live Link Face recording to drive the avatar with (if present)
 #   JOBS      parallel subject generation (2)
+#   PLOTS     folder of the SVG plots linked from RESULTS (docs/results/)
 #   RESULTS   output Markdown (docs/results.md); CI_SECTION=1 appends the CI-sized tables
 #             (scripts/experiments_ci.sh) so that `make test` can check them
 # Full run: about 10 minutes on two busy cores. CI-sized run: scripts/experiments_ci.sh.
@@ -34,6 +35,7 @@ XSIZE=${XSIZE:-128}
 JOBS=${JOBS:-2}
 RESULTS=${RESULTS:-docs/results.md}
 CI_SECTION=${CI_SECTION:-1}
+PLOTS=${PLOTS:-$(dirname "$RESULTS")/results}  # SVG plots, linked from RESULTS
 HERE=$(cd "$(dirname "$0")" && pwd)
 LLF=${LLF:-$HERE/../../shared/data/livelinkface/alex_rom_3.csv}
 BIN=${SPLATCAST_BIN:-$BUILD/tools/splatcast}
@@ -84,7 +86,7 @@ awk -F'|' 'NR>2 && $12 != "" && $2 !~ /Ground truth/ {printf "| %s | %s | %s |\n
 
 echo "== subject generalisation (train 1-$ntrain, test $((ntrain + 1))-$SUBJECTS)" >&2
 $EV --train $TRAIN --test $TEST --markdown "$WORK/general.md" --report "$WORK/general.html" \
-  --title "Subject generalisation" > "$WORK/general.txt"
+  --per-frame "$WORK/general_per_frame.csv" --title "Subject generalisation" > "$WORK/general.txt"
 
 echo "== alpha sweep (RR and RR+ER, generalisation)" >&2
 ttrain=$((ntrain * FRAMES))
@@ -128,6 +130,9 @@ for al in $ALPHAS; do
   sk=$(awk -v a="$al" -v t="$ttrain" 'BEGIN{printf "%g", a * t}')
   grep '^| RR+ER' "$WORK/alpha_perf_$al.md" | sed "s/^| RR+ER (lambda=1) |/| RR+ER, alpha=$al (sklearn alpha=$sk) |/" >> "$WORK/alpha_perf.md"
 done
+
+echo "== plots (SVG) into $PLOTS" >&2
+/usr/bin/python3 "$HERE/experiments_plots.py" "$WORK" "$PLOTS" "$FRAMES"
 
 x0=$(date +%s)
 if [ "$CROSS" = 1 ]; then
@@ -205,6 +210,11 @@ header=$(head -n 2 "$WORK/general.md")
   echo
   cat "$WORK/general.md"
   echo
+  echo "![Per-frame maximum vertex error of every method on the first test subject]($(basename "$PLOTS")/per_frame_error.svg)"
+  echo
+  echo "Per-frame maximum vertex error (the quantity MVE averages) on the first test subject's $FRAMES"
+  echo "frames: [$(basename "$PLOTS")/per_frame_error.svg]($(basename "$PLOTS")/per_frame_error.svg)."
+  echo
   echo "## Alpha sweep (generalisation protocol)"
   echo
   echo "Eq. 2 divides X'X by T, so its alpha = 0.1 is a much stronger ridge than scikit-learn's"
@@ -247,6 +257,11 @@ header=$(head -n 2 "$WORK/general.md")
   echo
   echo "$header"
   cat "$WORK/alpha_perf.md"
+  echo
+  echo "![MVE against alpha and lambda, oracle and honest prior]($(basename "$PLOTS")/sweeps.svg)"
+  echo
+  echo "The alpha and lambda sweeps above (oracle and honest prior) as one plot:"
+  echo "[$(basename "$PLOTS")/sweeps.svg]($(basename "$PLOTS")/sweeps.svg)."
   echo
   if [ "$CROSS" = 1 ]; then
     renderer=$(tail -n 1 "$WORK/cross_s1.txt" | sed 's/.*, //')

@@ -481,7 +481,7 @@ void RegisterEval(CLI::App& app) {
     std::vector<std::string> data, train, test;
     double split = 0.9, alpha = 0.1, lambda = 1.0;
     uint64_t seed = 0;
-    std::string markdown, report, json, title = "ARKit -> FLAME mapping";
+    std::string markdown, report, per_frame, title = "ARKit -> FLAME mapping";
     int epochs = 200;
     std::string avatar, drive;
     int render_frames = 150, render_size = 256;
@@ -512,6 +512,9 @@ void RegisterEval(CLI::App& app) {
                 "leave the train / predict time columns out (a table that is the same on every "
                 "run, for checks)");
   sub->add_option("--report", a->report, "write an HTML report (table, W heatmaps, error plots)");
+  sub->add_option("--per-frame", a->per_frame,
+                  "write the per-frame maximum vertex error (mm) of every method as CSV (test "
+                  "subjects concatenated; the quantity MVE averages)");
   sub->add_option("--title", a->title, "report / table title");
   sub->add_option("--avatar", a->avatar,
                   "GaussianAvatars avatar bound to the --flame model (e.g. `splatcast synth "
@@ -707,6 +710,23 @@ void RegisterEval(CLI::App& app) {
     }
     if (!a->markdown.empty()) {
       if (auto st = core::WriteFileText(a->markdown, table); !st) return Fail(st.error().ToString());
+    }
+    if (!a->per_frame.empty()) {
+      std::string csv = "frame";
+      std::vector<const Row*> scored;
+      for (const Row& r : rows) {
+        if (r.images_only) continue;
+        scored.push_back(&r);
+        csv += "," + r.label;
+      }
+      csv += "\n";
+      const size_t n = scored.empty() ? 0 : scored.front()->metrics.per_frame_max.size();
+      for (size_t t = 0; t < n; ++t) {
+        csv += std::to_string(t);
+        for (const Row* r : scored) csv += fmt::format(",{:.4f}", r->metrics.per_frame_max[t] * 1e3);
+        csv += "\n";
+      }
+      if (auto st = core::WriteFileText(a->per_frame, csv); !st) return Fail(st.error().ToString());
     }
     if (!a->report.empty()) {
       std::string html = fmt::format(
