@@ -1,5 +1,6 @@
 // `splatcast eval --avatar` (ISI / ITF beside the mesh metrics) and `--drive` (cross-identity,
 // ISI / ITF only) end to end through the CLI, on a tiny synthetic benchmark.
+#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 #include <string>
@@ -63,7 +64,7 @@ TEST_F(EvalCli, SelfReenactmentTableHasIsiAndItf) {
   ASSERT_EQ(test::RunCommand(bin_ + " eval --flame " + d + "model.npz --prior " + d +
                              "prior.npz --data " + d + "s1.npz --split 0.8 --methods rr,rr+er,prior "
                              "--avatar " + d + "avatar --render-frames 12 --render-size 48 --markdown " +
-                             d + "self.md > " + d + "self.txt"),
+                             d + "self.md --per-frame " + d + "self.csv > " + d + "self.txt"),
             0);
   auto md = core::ReadFileText(d + "self.md");
   ASSERT_TRUE(md.has_value());
@@ -82,6 +83,11 @@ TEST_F(EvalCli, SelfReenactmentTableHasIsiAndItf) {
   // The tracked sequence moves, so its adjacent frames are not identical.
   EXPECT_LT(std::atof(rows[3][12].c_str()), 1.0);
   EXPECT_EQ(rows[3][14], "0.0 %");
+  // --per-frame: one column per scored method, one line per test frame (20 % of 100).
+  auto csv = core::ReadFileText(d + "self.csv");
+  ASSERT_TRUE(csv.has_value());
+  EXPECT_EQ(csv->substr(0, csv->find('\n')), "frame,RR,RR+ER (lambda=1),W_ER (prior only)");
+  EXPECT_EQ(std::count(csv->begin(), csv->end(), '\n'), 1 + 20);
 }
 
 TEST_F(EvalCli, CrossIdentityDriveReportsImageMetricsOnly) {
