@@ -35,11 +35,10 @@ const Data& GetData(int t) {
   return cache.emplace(t, std::move(d)).first->second;
 }
 
-Regressor Train(Method m, int t, int hidden = 64) {
+Regressor Train(Method m, int t) {
   const Data& d = GetData(t);
   TrainOptions o;
   o.method = m;
-  if (hidden > 0) o.mlp_hidden = hidden;
   o.mlp_max_epochs = 3;
   auto r = Regressor::Fit(d.x, d.y, o, d.w_er);
   if (!r) {
@@ -147,8 +146,8 @@ void BM_TrainRrEr10k(benchmark::State& state) {
 }
 BENCHMARK(BM_TrainRrEr10k)->Unit(benchmark::kMillisecond);
 
-void BM_PredictOne(benchmark::State& state, Method m, int hidden) {
-  Regressor r = Train(m, m == Method::kKnn ? int(state.range(0)) : 2000, hidden);
+void BM_PredictOne(benchmark::State& state, Method m) {
+  Regressor r = Train(m, m == Method::kKnn ? int(state.range(0)) : 2000);
   const Data& d = GetData(1000);
   Eigen::Matrix<float, Eigen::Dynamic, 51, Eigen::RowMajor> x = d.x.cast<float>();
   float y[128];
@@ -160,9 +159,9 @@ void BM_PredictOne(benchmark::State& state, Method m, int hidden) {
   state.counters["frames/s"] = benchmark::Counter(double(state.iterations()),
                                                   benchmark::Counter::kIsRate);
 }
-BENCHMARK_CAPTURE(BM_PredictOne, Knn, Method::kKnn, 0)->Arg(2700)->Arg(10000);
-BENCHMARK_CAPTURE(BM_PredictOne, Mlp32, Method::kMlp, 32)->Arg(0);
-BENCHMARK_CAPTURE(BM_PredictOne, Mlp64, Method::kMlp, 64)->Arg(0);
+BENCHMARK_CAPTURE(BM_PredictOne, Knn, Method::kKnn)->Arg(2700)->Arg(10000);
+// The paper's MLP (TrainOptions' default: hidden 32 -> 64, ReLU).
+BENCHMARK_CAPTURE(BM_PredictOne, Mlp32x64, Method::kMlp)->Arg(0);
 
 }  // namespace
 }  // namespace splatcast::mapper
