@@ -1,6 +1,6 @@
 # splatcastd: the daemon. The library holds everything but main(), so tests can use the config.
 add_library(splatcast_server STATIC config.cpp daemon.cpp demo.cpp frame_sources.cpp metrics.cpp phone_setup.cpp protocol.cpp
-  recordings.cpp replayer.cpp secrets.cpp)
+  mocap_status.cpp recordings.cpp replayer.cpp secrets.cpp)
 target_include_directories(splatcast_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(splatcast_server
   PUBLIC splatcast::core

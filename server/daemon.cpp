@@ -22,6 +22,7 @@
 
 #include "frame_sources.h"
 #include "metrics.h"
+#include "mocap_status.h"
 #include "phone_setup.h"
 #include "protocol.h"
 #include "recordings.h"
@@ -130,8 +131,9 @@ class DaemonImpl final : public Daemon,
       room_defs.push_back(std::move(rd));
     }
     rooms_ = std::make_unique<rooms::RoomModel>(LimitsOf(config_), std::move(room_defs), this);
-    lan_addresses_ = LanAddresses();
     SPLATCAST_RETURN_IF_ERROR(StartIngest());
+    mocap_status_ = std::make_unique<MocapStatusBuilder>(config_, LanAddresses(), recordings_.get());
+    if (ingest_) mocap_status_->Refresh(ingest_->Stats(), NowUs());
     for (auto& [id, a] : avatars_) {
       if (!a->mailbox) a->mailbox = std::make_shared<pipeline::Mailbox>();
       recordings_->AddAvatar(id, a->mailbox);
@@ -502,7 +504,7 @@ class DaemonImpl final : public Daemon,
     // A joiner learns the room's mocap inputs at once, not at the next periodic status.
     if (state.event == rooms::RoomEvent::kSnapshot) {
       v1::ServerMessage ms;
-      *ms.mutable_mocap_status() = MocapStatusOf(state, NowUs());
+      *ms.mutable_mocap_status() = mocap_status_->Build(state, NowUs());
       server_->SendToMany(to, Serialize(ms));
     }
   }
@@ -711,107 +713,18 @@ class DaemonImpl final : public Daemon,
   }
 
   // ---------------------------------------------------------------- mocap status
-  // Every second: datagram rates per listener and sender, then one MocapStatus per room with
-  // joined sessions (never per packet).
+  // Every second one MocapStatus per room with joined sessions (never per packet).
   static constexpr int64_t kMocapStatusIntervalUs = 1'000'000;
 
   void SendMocapStatus(int64_t now) {
-    if (ingest_) {
-      auto stats = ingest_->Stats();
-      std::lock_guard lock(mocap_mutex_);
-      for (const auto& l : stats) {
-        UpdateRate(l.name, l.datagrams, now);
-        for (const auto& snd : l.senders) UpdateRate(SenderKey(l.name, snd.address, snd.avatar), snd.datagrams, now);
-      }
-      last_ingest_ = std::move(stats);
-    }
+    if (ingest_) mocap_status_->Refresh(ingest_->Stats(), now);
     std::map<std::string, std::vector<SessionId>> by_room;
     for (const auto& s : rooms_->JoinedSessions()) by_room[s.room].push_back(s.id);
     for (const auto& [room, ids] : by_room) {
       v1::ServerMessage m;
-      *m.mutable_mocap_status() = MocapStatusOf(rooms_->Snapshot(room), now);
+      *m.mutable_mocap_status() = mocap_status_->Build(rooms_->Snapshot(room), now);
       server_->SendToMany(ids, Serialize(m));
     }
-  }
-
-  static std::string SenderKey(const std::string& listener, const std::string& address, const std::string& avatar) {
-    return listener + '\n' + address + '\n' + avatar;
-  }
-
-  // Caller holds mocap_mutex_.
-  void UpdateRate(const std::string& key, uint64_t count, int64_t now) {
-    auto& r = rates_[key];
-    if (r.t != 0 && now > r.t) r.per_s = float(double(count - std::min(count, r.n)) * 1e6 / double(now - r.t));
-    r.t = now;
-    r.n = count;
-  }
-
-  // Builds the status of `room` from the latest ingest stats (refreshed every second; a joiner
-  // may see counters up to a second old). Called with the room model's lock held on join: it must
-  // not call into rooms_.
-  v1::MocapStatus MocapStatusOf(const rooms::RoomSnapshot& room, int64_t now) {
-    v1::MocapStatus out;
-    std::set<std::string> in_room;
-    for (const auto& a : room.avatars) in_room.insert(a.id);
-    auto ago_ms = [now](int64_t t) { return t > 0 ? std::max<int64_t>(0, (now - t) / 1000) : int64_t{-1}; };
-    std::lock_guard lock(mocap_mutex_);
-    auto rate = [this](const std::string& key) {
-      auto it = rates_.find(key);
-      return it == rates_.end() ? 0.f : it->second.per_s;
-    };
-    if (ingest_ && last_ingest_.empty()) last_ingest_ = ingest_->Stats();
-    for (const auto& l : last_ingest_) {
-      auto cfg = std::find_if(config_.listeners.begin(), config_.listeners.end(), [&](const auto& c) { return c.name == l.name; });
-      if (cfg == config_.listeners.end()) continue;
-      bool relevant = in_room.count(l.avatar) > 0;
-      for (const auto& b : l.bound_avatars) relevant = relevant || in_room.count(b) > 0;
-      for (const auto& snd : l.senders) relevant = relevant || in_room.count(snd.avatar) > 0;
-      if (!relevant) continue;
-      auto* x = out.add_listeners();
-      x->set_name(l.name);
-      x->set_protocol(cfg->protocol);
-      x->set_port(l.port);
-      for (const auto& h : PhoneHosts(config_, *cfg, lan_addresses_)) x->add_hosts(h);
-      x->set_avatar_id(l.avatar);
-      for (const auto& b : l.bound_avatars) x->add_bound_avatar_ids(b);
-      x->set_open_to_anyone(cfg->allowed_senders.empty());
-      x->set_packets_per_s(rate(l.name));
-      x->set_datagrams(l.datagrams);
-      x->set_parse_errors(l.parse_errors);
-      x->set_unknown_senders(l.unknown_senders);
-      x->set_rate_limited(l.rate_limited);
-      x->set_last_refused_sender(l.last_refused_sender);
-      x->set_last_refused_ms_ago(ago_ms(l.last_refused_us));
-      x->set_last_error(core::SafeText(l.last_error, 200));
-      for (const auto& snd : l.senders) {
-        auto* y = x->add_senders();
-        y->set_address(snd.address);
-        y->set_avatar_id(snd.avatar);
-        y->set_packets_per_s(rate(SenderKey(l.name, snd.address, snd.avatar)));
-        y->set_datagrams(snd.datagrams);
-        y->set_frames(snd.frames);
-        y->set_last_seen_ms_ago(ago_ms(snd.last_seen_us));
-      }
-    }
-    for (const auto& a : room.avatars) {
-      auto* d = out.add_avatars();
-      d->set_avatar_id(a.id);
-      d->set_last_phone_frame_ms_ago(ago_ms(recordings_->LastPhoneFrameUs(a.id)));
-      using D = v1::AvatarDriver;
-      D::Driver driver = D::DRIVER_NONE;
-      if (a.manual_holder.id != 0) {
-        driver = D::DRIVER_MANUAL;
-      } else {
-        switch (recordings_->DriverOf(a.id, now)) {
-          case Recordings::Driver::kPhone: driver = D::DRIVER_PHONE; break;
-          case Recordings::Driver::kReplay: driver = D::DRIVER_REPLAY; break;
-          case Recordings::Driver::kIdle: driver = D::DRIVER_IDLE_ANIMATION; break;
-          case Recordings::Driver::kNone: break;
-        }
-      }
-      d->set_driver(driver);
-    }
-    return out;
   }
 
   void SendClientStats() {
@@ -901,15 +814,7 @@ class DaemonImpl final : public Daemon,
   std::unique_ptr<rooms::RoomModel> rooms_;
   std::unique_ptr<transport::WebSocketServer> server_;
 
-  std::vector<std::string> lan_addresses_;  // this machine's addresses, at start
-  std::mutex mocap_mutex_;                 // rates_, last_ingest_
-  struct Rate {
-    int64_t t = 0;
-    uint64_t n = 0;
-    float per_s = 0;
-  };
-  std::map<std::string, Rate> rates_;
-  std::vector<ingest::ListenerStats> last_ingest_;
+  std::unique_ptr<MocapStatusBuilder> mocap_status_;
 
   std::mutex fps_mutex_;
   std::map<std::string, std::tuple<int64_t, uint64_t, double>> fps_;
