@@ -187,7 +187,8 @@ class RoomModel {
   void ReportRtt(SessionId id, int64_t rtt_us);
 
   // ---- avatars
-  // The avatar id when it is in the session's room; else refuses with kUnknownAvatar.
+  // The avatar id when it is in the session's room; else refuses (kNotInRoom before a join,
+  // kUnknownAvatar after).
   std::optional<std::string> AvatarInRoom(SessionId id, const std::string& avatar_id,
                                           uint32_t request_id, const std::string& action);
   std::vector<std::string> AvatarsInRoom(SessionId id) const;  // empty when not joined
@@ -201,6 +202,7 @@ class RoomModel {
   // Gives the avatar back to mocap (its holder or an admin); true when it was held.
   bool ReleaseManual(SessionId id, const std::string& avatar_id, uint32_t request_id,
                      int64_t now_us);
+
   // ---- voice
   // Who hears a SendAudio of `bytes` from this session: the room's other participants. nullopt:
   // refused (not joined, voice off, muted, too large, unknown avatar); the sender is told at most
