@@ -9,6 +9,7 @@
 #include <set>
 
 #include <splatcast/core/file.h>
+#include <splatcast/rooms/rate_limit.h>
 
 namespace splatcast::server {
 namespace {
@@ -324,7 +325,8 @@ Status ServerConfig::Validate() const {
                                    {"ping", rate_ping_per_s, rate_ping_burst},
                                    {"audio", rate_audio_per_s, rate_audio_burst},
                                    {"abuse", rate_abuse_per_s, rate_abuse_burst}}) {
-    if (!(rate > 0) || !(burst >= 1)) return bad(std::string("limits.") + name + "_per_s", "need a rate above 0 and a burst of at least 1");
+    const rooms::RateLimit limit{rate, burst};
+    SPLATCAST_RETURN_IF_ERROR(limit.Validate(std::string("limits.") + name + "_per_s/_burst"));
   }
   if (!(recording_max_replay_mb > 0)) return bad("recording.max_replay_mb", "must be above 0");
   if (rooms.empty()) return bad("rooms", "no room configured");

@@ -123,19 +123,26 @@ v1::RoomState ToProto(const rooms::RoomSnapshot& s, int width, int height, int f
   return rs;
 }
 
-transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_id, bool keyframe) {
+namespace {
+
+std::shared_ptr<transport::OutMessage> Bytes(const v1::ServerMessage& m) {
   auto out = std::make_shared<transport::OutMessage>();
   out->bytes.resize(m.ByteSizeLong());
   m.SerializeToArray(out->bytes.data(), int(out->bytes.size()));
+  return out;
+}
+
+}  // namespace
+
+transport::OutMessagePtr Serialize(const v1::ServerMessage& m, uint32_t stream_id, bool keyframe) {
+  auto out = Bytes(m);
   out->stream_id = stream_id;
   out->keyframe = keyframe;
   return out;
 }
 
 transport::OutMessagePtr SerializeAudio(const v1::ServerMessage& m) {
-  auto out = std::make_shared<transport::OutMessage>();
-  out->bytes.resize(m.ByteSizeLong());
-  m.SerializeToArray(out->bytes.data(), int(out->bytes.size()));
+  auto out = Bytes(m);
   out->audio = true;
   return out;
 }

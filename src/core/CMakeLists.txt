@@ -1,3 +1,3 @@
 splatcast_add_module(NAME core
-  SOURCES result.cpp check.cpp log.cpp progress.cpp file.cpp text.cpp
+  SOURCES result.cpp check.cpp log.cpp progress.cpp file.cpp text.cpp token_bucket.cpp
   PUBLIC_DEPS spdlog::spdlog Threads::Threads)

@@ -2,6 +2,7 @@
 #include <netinet/in.h>
 #include <pthread.h>
 #include <splatcast/core/log.h>
+#include <splatcast/core/token_bucket.h>
 #include <splatcast/ingest/ingest.h>
 #include <sys/socket.h>
 
@@ -172,36 +173,12 @@ Result<std::vector<Pattern>> ParsePatterns(const std::vector<std::string>& texts
   return out;
 }
 
-class TokenBucket {
- public:
-  explicit TokenBucket(double rate = 1.0)
-      : rate_(rate), burst_(std::max(100.0, rate / 10.0)), tokens_(burst_) {}
-  bool Take(int64_t now_us) {
-    Refill(now_us);
-    if (tokens_ < 1.0) return false;
-    tokens_ -= 1.0;
-    return true;
-  }
-  // Microseconds until a token is available.
-  int64_t WaitUs(int64_t now_us) {
-    Refill(now_us);
-    return tokens_ >= 1.0 ? 0 : int64_t((1.0 - tokens_) / rate_ * 1e6) + 1;
-  }
-
- private:
-  void Refill(int64_t now_us) {
-    if (last_us_ != 0 && now_us > last_us_) {
-      tokens_ = std::min(burst_, tokens_ + double(now_us - last_us_) * 1e-6 * rate_);
-    }
-    last_us_ = now_us;
-  }
-  double rate_, burst_, tokens_;
-  int64_t last_us_ = 0;
-};
+// The flood limits: a burst of a tenth of a second's worth, at least 100 datagrams.
+core::TokenBucket FloodBucket(double per_s) { return {per_s, std::max(100.0, per_s / 10.0)}; }
 
 struct SenderState {
   std::unique_ptr<osc::Decoder> decoder;
-  TokenBucket bucket;
+  core::TokenBucket bucket;
   uint64_t datagrams = 0;
   uint64_t frames = 0;
   int64_t last_seen_us = 0;
@@ -239,7 +216,7 @@ struct Listener {
   // address bound to different avatars stay apart.
   std::map<SenderKey, SenderState> senders;
   ListenerStats stats;
-  TokenBucket bucket;  // charged by routed datagrams only
+  core::TokenBucket bucket;  // charged by routed datagrams only
   int64_t last_warn_us = 0;
   uint64_t errors_since_warn = 0;
   uint64_t datagrams_at_last_log = 0;
@@ -390,7 +367,7 @@ struct Ingest::Impl {
     }
     SenderState s;
     s.decoder = osc::CreateDecoder(l.options.protocol, options.decoder);
-    s.bucket = TokenBucket(options.max_datagrams_per_sender);
+    s.bucket = FloodBucket(options.max_datagrams_per_sender);
     return l.senders.emplace(key, std::move(s)).first->second;
   }
 
@@ -656,7 +633,7 @@ Result<std::unique_ptr<Ingest>> Ingest::Start(Options options) {
     l->allowed = *ParsePatterns(lo.allowed_senders);
     for (const SenderBinding& b : lo.senders)
       l->bindings.emplace_back(*ParsePattern(b.sender), b.avatar);
-    l->bucket = TokenBucket(impl->options.max_datagrams_per_listener);
+    l->bucket = FloodBucket(impl->options.max_datagrams_per_listener);
     l->stats.name = lo.name;
     l->stats.protocol = lo.protocol;
     error_code ec;

@@ -109,12 +109,13 @@ struct RoomModel::Session {
   int64_t last_audio_error_us = INT64_MIN / 2;
   int64_t rtt_us = 0;
   bool closing = false;  // asked the transport to close it; ignore what still arrives
-  TokenBucket messages, kinds[kNumMessageKinds], abuse;
+  core::TokenBucket messages, kinds[kNumMessageKinds], abuse;
   int64_t last_rate_error_us = INT64_MIN / 2;
 };
 
 RoomModel::RoomModel(Limits limits, std::vector<RoomDef> rooms, RoomEvents* events)
     : limits_(std::move(limits)), events_(events) {
+  SPLATCAST_CHECK(limits_.Validate());  // the configuration checked them, naming its keys
   for (auto& rd : rooms) {
     auto room = std::make_unique<Room>();
     room->id = rd.id;
@@ -145,11 +146,11 @@ void RoomModel::Open(SessionId id, const std::string& peer, int64_t now_us) {
   s->id = id;
   s->peer = peer;
   s->unjoined_since_us = now_us;
-  s->messages = TokenBucket(limits_.messages, now_us);
+  s->messages = limits_.messages.Bucket(now_us);
   for (int k = 0; k < kNumMessageKinds; ++k) {
-    s->kinds[k] = TokenBucket(limits_.Of(MessageKind(k)), now_us);
+    s->kinds[k] = limits_.Of(MessageKind(k)).Bucket(now_us);
   }
-  s->abuse = TokenBucket(limits_.abuse, now_us);
+  s->abuse = limits_.abuse.Bucket(now_us);
   sessions_[id] = std::move(s);
 }
 

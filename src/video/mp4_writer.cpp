@@ -10,16 +10,9 @@ extern "C" {
 
 #include <string>
 
+#include "av_error.h"
+
 namespace splatcast::video {
-namespace {
-
-std::string AvError(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
-  av_strerror(code, buf, sizeof(buf));
-  return buf;
-}
-
-}  // namespace
 
 // Teardown order: encoder context, frames, packet, scaler, then the muxer (after its trailer).
 struct VideoWriter::State {

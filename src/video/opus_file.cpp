@@ -11,14 +11,10 @@ extern "C" {
 #include <limits>
 #include <memory>
 
+#include "av_error.h"
+
 namespace splatcast::video {
 namespace {
-
-std::string AvError(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
-  av_strerror(code, buf, sizeof(buf));
-  return buf;
-}
 
 struct FormatDeleter {
   void operator()(AVFormatContext* f) const {

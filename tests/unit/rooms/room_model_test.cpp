@@ -88,18 +88,6 @@ class RoomModelTest : public ::testing::Test {
   int64_t now_ = 1000 * kSecond;
 };
 
-TEST(TokenBucket, SpendsTheBurstThenRefillsAtTheRate) {
-  TokenBucket b(RateLimit{10, 5}, 0);
-  int taken = 0;
-  for (int i = 0; i < 100; ++i) taken += b.Take(0);
-  EXPECT_EQ(taken, 5);
-  EXPECT_FALSE(b.Take(50'000));  // 0.5 tokens
-  EXPECT_TRUE(b.Take(100'000));  // 1 token after 100 ms at 10/s
-  EXPECT_FALSE(b.Take(100'000));
-  for (int i = 0; i < 10; ++i) b.Take(100 * kSecond);  // never more than the burst
-  EXPECT_TRUE(b.Empty(100 * kSecond));
-}
-
 TEST_F(RoomModelTest, JoinAnswersTheJoinerAndTellsTheOthers) {
   Joined(1, "alice");
   ASSERT_EQ(ev_.StatesTo(1), 1u);
@@ -405,22 +393,6 @@ TEST(RoomModelVoice, ARoomWithoutVoiceForwardsNothing) {
   EXPECT_FALSE(model.AudioTargets(1, "", 60, 0, 0));
   EXPECT_EQ(ev.ErrorsTo(1, Refusal::kPermissionDenied), 1u);
   EXPECT_EQ(model.Counters().audio_refused, 1u);
-}
-
-TEST(SafeText, ReplacesInvalidBytesAndNeverSplitsACharacter) {
-  EXPECT_TRUE(core::IsValidUtf8("h\xC3\xA9llo \xF0\x9F\x98\x80"));
-  EXPECT_FALSE(core::IsValidUtf8("\xC3"));
-  EXPECT_FALSE(core::IsValidUtf8("\xED\xA0\x80"));  // a surrogate
-  EXPECT_FALSE(core::IsValidUtf8("\xC0\xAF"));      // overlong '/'
-  EXPECT_EQ(core::SafeText("ab\xE2\x82\xAC", 4), "ab");
-  EXPECT_EQ(core::SafeText("ab\xE2\x82\xAC", 5), "ab\xE2\x82\xAC");
-  EXPECT_EQ(core::SafeText("a\xFF"
-                           "b",
-                           10),
-            "a\xEF\xBF\xBD"
-            "b");
-  for (size_t n = 0; n < 12; ++n)
-    EXPECT_TRUE(core::IsValidUtf8(core::SafeText("\xF0\x9F\x98\x80\xE2\x82\xAC\xC3\xA9", n)));
 }
 
 }  // namespace

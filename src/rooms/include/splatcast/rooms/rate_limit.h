@@ -1,7 +1,8 @@
-// Token buckets on an injected clock (microseconds), so limits are tested without sleeping.
+// A per-session rate limit: the rate and burst of a core::TokenBucket, as configured.
 #pragma once
 
 #include <splatcast/core/result.h>
+#include <splatcast/core/token_bucket.h>
 
 #include <cstdint>
 #include <string>
@@ -11,23 +12,9 @@ namespace splatcast::rooms {
 struct RateLimit {
   double per_s = 10;  // sustained rate
   double burst = 20;  // tokens a quiet client may spend at once
+  // "`name`: need per_s > 0 and burst >= 1" when unusable.
   Status Validate(const std::string& name) const;
-};
-
-class TokenBucket {
- public:
-  TokenBucket() = default;
-  TokenBucket(RateLimit limit, int64_t now_us)
-      : limit_(limit), tokens_(limit.burst), last_us_(now_us) {}
-  // Spends one token if there is one.
-  bool Take(int64_t now_us);
-  bool Empty(int64_t now_us);
-
- private:
-  void Refill(int64_t now_us);
-  RateLimit limit_;
-  double tokens_ = 0;
-  int64_t last_us_ = 0;
+  core::TokenBucket Bucket(int64_t now_us) const { return {per_s, burst, now_us}; }
 };
 
 }  // namespace splatcast::rooms
